@@ -210,10 +210,10 @@ class ClientSession(threading.Thread):
         t_open = time.monotonic()
         session = pull_session(url=self.url)
         doc = session.document
-        sources = {n: doc.get_model_by_name(f"{n}-line") for n in NAMES}
+        sources = {"lines": doc.get_model_by_name("lines")}
         widgets = {n: _widget(doc, n) for n in SLIDERS}
         message = _message_model(doc)
-        changed = {n: 0.0 for n in NAMES}
+        changed = {n: 0.0 for n in sources}
         self.wake = None  # asyncio.Event of the session's loop, set on every data change
 
         def on_data(n):
@@ -293,15 +293,15 @@ class ClientSession(threading.Thread):
 PAGE_JS = """
 window.gcl = {
   doc() { return window.Bokeh && Bokeh.documents.length ? Bokeh.documents[0] : null },
-  src(n) { const d = gcl.doc(); return d ? d.get_model_by_name(n + '-line') : null },
+  src(n) { const d = gcl.doc(); return d ? d.get_model_by_name('lines') : null },
   widget(name) {
     const d = gcl.doc(); if (!d) return null
     for (const m of d._all_models.values())
       if (m.css_classes && m.css_classes.includes('gc-w-' + name) && 'value' in m) return m
     return null
   },
-  ready() { return %(names)s.every(n => { const s = gcl.src(n); return s && s.data.y && s.data.y.length > 0 }) },
-  fp(n) { const y = gcl.src(n).data.y; let s = 0
+  ready() { return %(names)s.every(n => { const s = gcl.src(n); return s && s.data[n] && s.data[n].length > 0 }) },
+  fp(n) { const y = gcl.src(n).data[n]; let s = 0
     for (let i = 0; i < y.length; i += 7) if (Number.isFinite(y[i])) s += y[i] * (1 + i %% 5)
     return s + ':' + y.length },
   async change(value, timeout) {

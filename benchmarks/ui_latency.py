@@ -120,7 +120,8 @@ window.bm = {
 }
 """
 
-FIVE = ["Kd-line", "Da-line", "Dv-line", "Kd1-line", "Ad-line"]
+FIVE = ["Kd-line", "Da-line", "Dv-line", "Kd1-line", "Ad-line"]  # the bare page's five plots
+LINES = ["lines"]  # the dashboard: one table holds the five lines
 
 
 def free_port():
@@ -153,7 +154,8 @@ def open_page(browser, url, names):
     page.goto(url)
     page.wait_for_function(
         "(names) => window.Bokeh && Bokeh.documents.length && names.every(n => { const s = "
-        "Bokeh.documents[0].get_model_by_name(n); return s && s.data.y && s.data.y.length > 0 })",
+        "Bokeh.documents[0].get_model_by_name(n); const y = s && (s.data.y || s.data.Kd); "
+        "return y && y.length > 0 })",
         arg=names, timeout=120_000, polling=100)
     return page
 
@@ -201,22 +203,22 @@ def main(argv=None):
             results["bare5"] = stats(series(page, FIVE, args.changes, False))
             page.close()
 
-            page = open_page(browser, app_url, FIVE)
-            series(page, FIVE, 3, False)
-            results["steady"] = stats(series(page, FIVE, args.changes, False))
+            page = open_page(browser, app_url, LINES)
+            series(page, LINES, 3, False)
+            results["steady"] = stats(series(page, LINES, args.changes, False))
             d = page.evaluate("([names, ms]) => bm.drag(names, ms, 300, 2)",
-                              [FIVE[:1], args.drag_seconds * 1000])
+                              [LINES[:1], args.drag_seconds * 1000])
             results["drag"] = {"updates": d["count"], "seconds": d["seconds"],
                                "updates_per_s": d["count"] / d["seconds"]}
             page.wait_for_timeout(500)
             # the full run: choose it as a user would, then change C_s on release
-            before = page.evaluate("() => Bokeh.documents[0].get_model_by_name('Kd-line').data")
+            before = page.evaluate("() => Bokeh.documents[0].get_model_by_name('lines').data")
             page.locator(".gc-scenario button", has_text="full").click()
             page.wait_for_function("(b) => { const s = Bokeh.documents[0].get_model_by_name("
-                                   "'Kd-line'); return s.data !== b && Array.from(s.data.period)"
+                                   "'lines'); return s.data !== b && Array.from(s.data.period)"
                                    ".includes(1) }", arg=before, timeout=60_000)
-            series(page, FIVE, 2, True, start=900.0, settle_ms=100)
-            results["full"] = stats(series(page, FIVE, args.changes, True, start=900.0,
+            series(page, LINES, 2, True, start=900.0, settle_ms=100)
+            results["full"] = stats(series(page, LINES, args.changes, True, start=900.0,
                                            settle_ms=100))
             browser.close()
     finally:

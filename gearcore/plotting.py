@@ -197,8 +197,10 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
     Returns
     -------
     dict
-        ``lines``, ``refs``, ``labels`` and ``bars`` (per signal: data for a
-        ColumnDataSource), ``teeth``, ``tooth_labels``, ``periods``,
+        ``lines`` (one table: ``x``, ``t_ms``, ``tooth``, ``period`` and a
+        column per signal), ``refs`` (``x`` and a column per signal: the
+        grey reference, empty without one), ``labels`` and ``bars`` (per
+        signal: data for a ColumnDataSource), ``teeth``, ``tooth_labels``, ``periods``,
         ``overview``, ``y_ranges`` (per signal), ``extent`` and ``window``
         (x intervals), ``stats`` (Pearson r, sample count, resolution).
     """
@@ -220,27 +222,39 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
     tooth = np.asarray(sig["tooth"][i0:i1], dtype=np.int16)
     period = np.asarray(sig["period"][i0:i1], dtype=np.int8)
 
-    lines, refs, y_ranges = {}, {}, {}
-    ref_x = ref_sl = None
+    # One table for the five lines (one time column, sent once): at full resolution all
+    # samples; else the union of each signal's peak-preserving samples.
+    ys = {name: np.asarray(sig[name][i0:i1], dtype=float) for name, *_ in PANELS}
+    if full_res:
+        idx = slice(None)
+    else:
+        idx = np.unique(np.concatenate([reduce_indices(xs, ys[name], max(n_out // 2, 2))
+                                        for name, *_ in PANELS]))
+    lines = {"x": xs[idx].astype(np.float64), "t_ms": t_ms[idx], "tooth": tooth[idx],
+             "period": period[idx]}
+    refs = {"x": np.empty(0)}
     if reference is not None:
         rs = reference["signals"]
         rx = np.asarray(rs["t"], dtype=float) * x_scale(reference["meta"], x_unit)
         r0, r1 = _window_slice(rx, w0, w1)
-        ref_x, ref_sl = rx[r0:r1], slice(r0, r1)
-    for name, *_ in PANELS:
-        y = np.asarray(sig[name][i0:i1], dtype=float)
-        idx = slice(None) if full_res else reduce_indices(xs, y, n_out)
-        lines[name] = {
-            "x": xs[idx].astype(np.float64), "y": y[idx].astype(np.float32),
-            "t_ms": t_ms[idx], "tooth": tooth[idx], "period": period[idx],
-        }
-        ry = None
-        if ref_x is not None:
-            ry = np.asarray(reference["signals"][name][ref_sl], dtype=float)
-            ridx = slice(None) if len(ry) <= FULL_RESOLUTION_LIMIT else reduce_indices(ref_x, ry, n_out)
-            refs[name] = {"x": ref_x[ridx].astype(np.float64), "y": ry[ridx].astype(np.float32)}
+        ref_x = rx[r0:r1]
+        rys = {name: np.asarray(rs[name][r0:r1], dtype=float) for name, *_ in PANELS}
+        if len(ref_x) <= FULL_RESOLUTION_LIMIT:
+            ridx = slice(None)
         else:
-            refs[name] = {"x": np.empty(0), "y": np.empty(0, dtype=np.float32)}
+            ridx = np.unique(np.concatenate([reduce_indices(ref_x, rys[name], max(n_out // 2, 2))
+                                             for name, *_ in PANELS]))
+        refs = {"x": ref_x[ridx].astype(np.float64)}
+    y_ranges = {}
+    for name, *_ in PANELS:
+        y = ys[name]
+        lines[name] = y[idx].astype(np.float32)
+        ry = None
+        if reference is not None:
+            ry = rys[name]
+            refs[name] = ry[ridx].astype(np.float32)
+        else:
+            refs[name] = np.empty(0, dtype=np.float32)
         y_ranges[name] = _sticky(_y_range(y, ry), (y_hint or {}).get(name))
 
     # tooth-pair boundaries inside the window
@@ -304,7 +318,7 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
         "r_Kd_Da": pearson(full["Kd"], full["Da"]),
         "r_Kd_Dv": pearson(full["Kd"], full["Dv"]),
         "samples": int(n_win),
-        "points": int(len(lines["Kd"]["x"])),
+        "points": int(len(lines["x"])),
         "full_resolution": bool(full_res),
         "teeth_in_window": int(tb.size),
         "teeth_shown": bool(teeth_shown),
@@ -342,6 +356,12 @@ class PanelSet:
         self.teeth = ColumnDataSource({"x": []}, name="teeth")
         self.periods = ColumnDataSource({"x": []}, name="periods")
         self.tooth_labels = ColumnDataSource({"x": [], "y": [], "text": []}, name="tooth-labels")
+        # one table for the five lines and one for the reference: the time column is sent once,
+        # and while only the values change (a slider drag) only they are sent
+        names = [n for n, *_ in PANELS]
+        self.lines = ColumnDataSource({k: [] for k in ["x", "t_ms", "tooth", "period", *names]},
+                                      name="lines")
+        self.refs = ColumnDataSource({k: [] for k in ["x", *names]}, name="refs")
         self._toggled = []  # (renderer, what it shows)
         tools = "xpan,xbox_zoom,xwheel_zoom,reset,save" if interactive else ""
         for k, (name, sym, unit, meaning) in enumerate(PANELS):
@@ -363,9 +383,6 @@ class PanelSet:
             if not interactive:
                 fig.title.text = f"{sym}: {meaning}"
                 fig.title.text_font_size = "11px"
-            line = ColumnDataSource({"x": [], "y": [], "t_ms": [], "tooth": [], "period": []},
-                                    name=f"{name}-line")
-            ref = ColumnDataSource({"x": [], "y": []}, name=f"{name}-ref")
             bars = ColumnDataSource({"x0": [], "x1": [], "y0": [], "y1": [], "color": []},
                                     name=f"{name}-bars")
             labels = ColumnDataSource({"x": [], "y": [], "text": [], "color": []},
@@ -375,13 +392,13 @@ class PanelSet:
                                 line_width=1, line_dash="dotted", visible=False)
             r_periods = fig.vspan(x="x", source=self.periods, line_color="#555555", line_width=2,
                                   line_dash="dashed", visible=False)
-            r_ref = fig.line("x", "y", source=ref, color=REF_COLOR, line_width=1,
+            r_ref = fig.line("x", name, source=self.refs, color=REF_COLOR, line_width=1,
                              visible=False)
             self._toggled.append((r_teeth, "teeth"))
             self._toggled.append((r_periods, "periods"))
             self._toggled.append((r_ref, "ref"))
             # width 1, opaque: wider or translucent lines are much slower to draw in software
-            r_line = fig.line("x", "y", source=line, color=LINE_COLOR, line_width=1)
+            r_line = fig.line("x", name, source=self.lines, color=LINE_COLOR, line_width=1)
             if name in SCALE_BAR_PANELS:
                 fig.segment("x0", "y0", "x1", "y1", source=bars, color="color", line_width=3)
                 fig.add_layout(LabelSet(x="x", y="y", text="text", source=labels,
@@ -399,12 +416,13 @@ class PanelSet:
                                 label_text_font_size="10px", padding=2, spacing=0, margin=4)
                 fig.add_layout(legend)
             if interactive:
-                hover = HoverTool(renderers=[r_line], mode="vline", tooltips=self._tooltips(sym, unit, "ms"))
+                hover = HoverTool(renderers=[r_line], mode="vline",
+                                  tooltips=self._tooltips(name, sym, unit, "ms"))
                 fig.add_tools(hover)
-                self.hovers.append((hover, sym, unit))
+                self.hovers.append((hover, name, sym, unit))
                 fig.toolbar.active_scroll = None
             fig.toolbar.logo = None
-            self.sources[name] = {"line": line, "ref": ref, "bars": bars, "labels": labels}
+            self.sources[name] = {"bars": bars, "labels": labels}
             self.figures[name] = fig
         figs = [self.figures[name] for name, *_ in PANELS]
         self.grid = gridplot([[f] for f in figs], merge_tools=True, toolbar_location="right"
@@ -438,11 +456,11 @@ class PanelSet:
         self._x_unit = "ms"
 
     @staticmethod
-    def _tooltips(sym, unit, x_unit):
+    def _tooltips(name, sym, unit, x_unit):
         tips = [("t", "@t_ms{0.000} ms")]
         if x_unit == "T":
             tips.append(("t/T", "@x{0.000}"))
-        tips += [(sym, f"@y{{0.0000}} {unit}"), ("tooth", "@tooth"), ("period", "@period")]
+        tips += [(sym, f"@{{{name}}}{{0.0000}} {unit}"), ("tooth", "@tooth"), ("period", "@period")]
         return tips
 
     def set_x_unit(self, x_unit):
@@ -454,23 +472,23 @@ class PanelSet:
             fig.xaxis.axis_label = X_UNITS[x_unit]
         if self.overview is not None:
             self.overview.xaxis.axis_label = X_UNITS[x_unit]
-        for hover, sym, unit in self.hovers:
-            hover.tooltips = self._tooltips(sym, unit, x_unit)
+        for hover, name, sym, unit in self.hovers:
+            hover.tooltips = self._tooltips(name, sym, unit, x_unit)
 
     def apply(self, fr, *, set_window=True, overview=True):
         """Show a `frame`: replace source data and range ends only."""
         self.set_x_unit(fr["x_unit"])
+        _set_columns(self.lines, fr["lines"])
+        _set_columns(self.refs, fr["refs"])
         for name, *_ in PANELS:
             s = self.sources[name]
-            s["line"].data = fr["lines"][name]
-            _set(s["ref"], fr["refs"][name])
             if name in SCALE_BAR_PANELS:
                 _set(s["bars"], fr["bars"][name])
                 _set(s["labels"], fr["labels"][name])
             lo, hi = fr["y_ranges"][name]
             yr = self.figures[name].y_range
             yr.update(start=lo, end=hi)
-        has_ref = bool(len(fr["refs"]["Kd"]["x"]))
+        has_ref = bool(len(fr["refs"]["x"]))
         if self._ref_item.visible != has_ref:
             self._ref_item.visible = has_ref
         shown = {"ref": has_ref, "teeth": bool(len(fr["teeth"]["x"])),
@@ -490,7 +508,9 @@ class PanelSet:
             full = bool(len(fr["periods"]["x"]))  # the strip is for the full run only
             if self.overview.visible != full:
                 self.overview.visible = full
-            self.overview_source.data = fr["overview"]
+            if not full:
+                return
+            _set_columns(self.overview_source, fr["overview"])
             _set(self.overview_labels, fr["overview_labels"])
             e0, e1 = fr["extent"]
             self.overview.x_range.update(start=e0, end=e1)
@@ -498,13 +518,30 @@ class PanelSet:
             self.overview.y_range.update(start=lo, end=hi)
 
 
-def _same(a, b):
+def _same(a, b, exact=False):
     a, b = np.asarray(a), np.asarray(b)
     if a.shape != b.shape:
         return False
+    if exact:
+        return bool(np.array_equal(a, b, equal_nan=a.dtype.kind in "fc" and b.dtype.kind in "fc"))
     if a.dtype.kind in "fc" and b.dtype.kind in "fc":
         return bool(np.allclose(a, b, rtol=1e-9, atol=0.0, equal_nan=True))
     return bool(np.array_equal(a, b))
+
+
+def _set_columns(source, data):
+    """Replace a table's data, sending only the columns that changed (all if the length did).
+
+    Returns the names of the columns sent.
+    """
+    old = source.data
+    if set(old) != set(data) or any(len(old[k]) != len(data[k]) for k in data):
+        source.data = data
+        return list(data)
+    changed = {k: v for k, v in data.items() if not _same(old[k], v, exact=True)}
+    if changed:
+        source.data.update(changed)
+    return list(changed)
 
 
 def _set(source, data, limit=2000):

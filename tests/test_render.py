@@ -36,8 +36,8 @@ def test_render_layout_window_and_reference():
     figs = _figures(preset_layout("fig15"))
     kd = figs[0]
     assert (kd.x_range.start, kd.x_range.end) == (60.0, 80.0)
-    ref = kd.select_one({"name": "Kd-ref"})
-    assert ref is not None and len(ref.data["y"]) > 0
+    ref = kd.select_one({"name": "refs"})
+    assert ref is not None and len(ref.data["Kd"]) > 0
 
 
 def test_render_layout_sweep_fig5():

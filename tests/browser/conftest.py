@@ -28,22 +28,22 @@ window.gc = {
   src(name) { const d = gc.doc(); return d ? d.get_model_by_name(name) : null },
   ready() {
     for (const n of ['Kd', 'Da', 'Dv', 'Kd1', 'Ad']) {
-      const s = gc.src(n + '-line'); if (!s || !s.data.y || s.data.y.length === 0) return false
+      const s = gc.src('lines'); if (!s || !s.data[n] || s.data[n].length === 0) return false
     }
     return true
   },
-  ys(name) { return Array.from(gc.src(name + '-line').data.y) },
+  ys(name) { return Array.from(gc.src('lines').data[name]) },
   fingerprint(name) {
-    const y = gc.src(name + '-line').data.y; let s = 0
+    const y = gc.src('lines').data[name]; let s = 0
     for (let i = 0; i < y.length; i++) { if (Number.isFinite(y[i])) s += y[i] * (1 + (i % 7)) }
     return s + ':' + y.length
   },
   maxabs(name) {
-    const y = gc.src(name + '-line').data.y; let m = 0
+    const y = gc.src('lines').data[name]; let m = 0
     for (let i = 0; i < y.length; i++) { if (Number.isFinite(y[i])) m = Math.max(m, Math.abs(y[i])) }
     return m
   },
-  periods() { return Array.from(new Set(Array.from(gc.src('Kd-line').data.period))).sort() },
+  periods() { return Array.from(new Set(Array.from(gc.src('lines').data.period))).sort() },
   model(cls) {
     const d = gc.doc(); if (!d) return null
     for (const m of d._all_models.values()) {

@@ -36,7 +36,7 @@ def choose_fault(pg, label):
 
 def test_page_loads_with_five_plots_and_no_console_errors(open_page):
     pg = open_page()
-    names = pg.js("['Kd','Da','Dv','Kd1','Ad'].map(n => gc.src(n + '-line').data.y.length)")
+    names = pg.js("['Kd','Da','Dv','Kd1','Ad'].map(n => gc.src('lines').data[n].length)")
     assert all(n == 7680 for n in names)  # the steady view at full resolution
     assert pg.page.locator("canvas").count() >= 5
     assert all(pg.js(f"!!gc.doc().get_model_by_name('fig-{n}')") for n in ("Kd", "Da", "Dv", "Kd1", "Ad"))
@@ -63,8 +63,8 @@ def test_broken_tooth_shows_its_disturbance(open_page):
     choose_fault(pg, "broken")
     pg.wait("gc.maxabs('Kd') > 3 * arg", arg=healthy)
     # the disturbance is at the broken tooth (3 by default): the peak sample's tooth is 3 or 4
-    tooth = pg.js("(() => { const s = gc.src('Kd-line').data; let k = 0;"
-                  "for (let i = 0; i < s.y.length; i++) if (Math.abs(s.y[i]) > Math.abs(s.y[k])) k = i;"
+    tooth = pg.js("(() => { const s = gc.src('lines').data; let k = 0;"
+                  "for (let i = 0; i < s.Kd.length; i++) if (Math.abs(s.Kd[i]) > Math.abs(s.Kd[k])) k = i;"
                   "return s.tooth[k] })()")
     assert tooth in (3, 4)
 
@@ -100,13 +100,14 @@ def test_full_run_from_a_link_shows_four_periods_and_zooms(open_page):
     pg = open_page("scenario=full")
     pg.wait("JSON.stringify(gc.periods()) === '[1,2,3,4]'")
     pg.wait("gc.doc().get_model_by_name('overview-fig').visible")  # the overview strip
-    n_all = pg.js("gc.src('Da-line').data.y.length")
-    assert n_all <= 4000  # reduced per pixel
+    n_all = pg.js("gc.src('lines').data.Da.length")
+    # reduced per pixel: the union of each signal's 2,000 peak-preserving samples
+    assert n_all <= 10_000
     # zoom into 20 ms of period 4: full resolution there
     pg.js("(() => { const r = gc.doc().get_model_by_name('x_range'); r.setv({start: 3000, end: 3020}) })()")
-    pg.wait("(() => { const x = gc.src('Da-line').data.x; return x.length > 500 && x[0] >= 2990 && "
+    pg.wait("(() => { const x = gc.src('lines').data.x; return x.length > 500 && x[0] >= 2990 && "
             "x[x.length - 1] <= 3030 })()")
-    dx = pg.js("(() => { const x = gc.src('Da-line').data.x; return x[2] - x[1] })()")
+    dx = pg.js("(() => { const x = gc.src('lines').data.x; return x[2] - x[1] })()")
     assert dx == pytest.approx(3.0612244897959183 / 128, rel=1e-3)
 
 
@@ -161,18 +162,18 @@ def test_two_sessions_do_not_see_each_others_runs(open_page):
 
 def test_pin_as_reference_overlays_the_run_in_grey_until_cleared(open_page):
     pg = open_page()
-    assert pg.js("gc.src('Da-ref').data.x.length") == 0
+    assert pg.js("gc.src('refs').data.x.length") == 0
     pg.page.locator(".gc-pin button").first.click()
-    pg.wait("gc.src('Da-ref').data.x.length === 7680")
+    pg.wait("gc.src('refs').data.x.length === 7680")
     before = pg.fingerprint("Da")
     drag_slider(pg, "gc-w-C_s", 0.0)
     pg.wait_changed(before, "Da")
     # the grey curve is still the pinned run, the blue one the new run
-    assert pg.js("gc.src('Kd-ref').data.y.length") == 7680
-    assert pg.js("(() => { const a = gc.src('Da-ref').data.y, b = gc.src('Da-line').data.y;"
+    assert pg.js("gc.src('refs').data.Kd.length") == 7680
+    assert pg.js("(() => { const a = gc.src('refs').data.Da, b = gc.src('lines').data.Da;"
                  "let d = 0; for (let i = 0; i < a.length; i++) d += Math.abs(a[i] - b[i]); return d })()") > 0
     pg.page.locator(".gc-unpin button").first.click()
-    pg.wait("gc.src('Da-ref').data.x.length === 0")
+    pg.wait("gc.src('refs').data.x.length === 0")
 
 
 def test_load_parameters_file_and_a_bad_file_changes_nothing(open_page, tmp_path):
