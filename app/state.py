@@ -36,7 +36,7 @@ import param
 
 import gearcore
 from gearcore import GearboxParams
-from gearcore.params import MAX_PARAMS_FILE_BYTES
+from gearcore.params import MAX_PARAMS_FILE_BYTES, _short
 
 __all__ = ["DashboardState", "Request", "Run", "regime", "RESONANCE_BAND", "SCENARIOS",
            "MAX_SAMPLES", "expected_samples"]
@@ -246,23 +246,24 @@ class DashboardState(param.Parameterized):
                 if text in SCENARIOS:
                     scenario = text
                 else:
-                    problems.append(f"scenario={text!r} is not known (allowed: steady, full).")
+                    problems.append(f"scenario={_short(text)} is not known (allowed: steady, full).")
                 continue
             if key == "x":
                 if text in ("ms", "T"):
                     self.x_unit = text
                 else:
-                    problems.append(f"x={text!r} is not known (allowed: ms, T).")
+                    problems.append(f"x={_short(text)} is not known (allowed: ms, T).")
                 continue
             if key not in GearboxParams.names():
-                problems.append(f"'{key}' is not a parameter; it was ignored.")
+                problems.append(f"{_short(key)} is not a parameter; it was ignored.")
                 continue
             try:
                 value = _parse_value(key, text)
                 p = p.copy(**{key: value})
             except ValueError as exc:
                 default = GearboxParams.param[key].default
-                problems.append(f"{key}={text!r} from the link was not used ({exc}); "
+                # the link's text may be long: echo it cut short (as gearcore.params does)
+                problems.append(f"{key}={_short(text)} from the link was not used ({exc}); "
                                 f"{key} stays at {default!r}.")
         self._p = p
         self._hold = True
@@ -383,6 +384,8 @@ def _parse_value(name, text):
             v = json.loads(text)
         except json.JSONDecodeError as exc:
             raise ValueError(f"not valid JSON: {exc.msg}") from None
+        except RecursionError:
+            raise ValueError("not valid JSON: nested too deeply") from None
         return v
     if name == "A":
         if text == "auto":

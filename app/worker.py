@@ -13,10 +13,35 @@ the workers without a manager process:
 - ``progress[slot]`` is the fraction done, written by the same callback and
   read by the server ten times a second while a full run is in flight.
 
+A third array, ``worker_pid[slot]``, holds the pid of the worker that took the
+slot's solve (0 while it only waits in the queue), and ``started[slot]`` the
+wall time it did (the time limit counts from there).
+
 A worker that dies (killed, out of memory, a crash in compiled code) breaks the
-executor; the next use notices `BrokenProcessPool`, builds and warms a new one,
-and the session is told in plain words.  A solve that does not answer within
-its time limit plus a grace period gets its workers killed the same way.
+executor: every solve in it fails with `BrokenProcessPool`, and the executor
+terminates its other workers.  Whoever notices first builds and warms a new one
+(`SolverPool.rebuild`), noting which workers ended on their own (an exit code
+other than the executor's SIGTERM).  Then each session decides for itself:
+
+- its solve ran on a worker that ended on its own: it is told in plain words
+  (`CRASH_MESSAGE`);
+- its solve ran on a worker the executor terminated, or only waited in the
+  queue: it is resubmitted on the new pool, without a word to the user (once
+  for a solve that had started; always for one that had not).
+
+A solve that does not answer within its time limit plus a grace period gets its
+own worker killed the same way, and its session the timeout message.
+
+Identical requests are common (a class at the defaults and the presets), so a
+server-wide `ResultCache` keeps the answers of successful solves, keyed by the
+parameters and the scenario and bounded by the bytes of their signals
+(``$GEARCORE_CACHE_MB``, default 256; 0 turns it off).  A hit is answered at
+once, without the pool, with ``meta["cached"] = True``.  The cached signal
+arrays are shared by every session that gets them, so they are made read-only.
+
+When a session closes, `SessionRunner.close` drops its callbacks and, a moment
+later (at most once every few seconds, server-wide), runs `gc.collect()` and
+glibc's ``malloc_trim(0)`` so the memory of closed pages goes back to the system.
 
 `SessionRunner` coalesces a session's requests: at most one solve in flight and
 one pending, always the newest (a newer request replaces the pending one).  A
@@ -28,16 +53,23 @@ draws it only if it is newer than what is shown (see `app.state`).
 from __future__ import annotations
 
 import asyncio
+import copy
+import ctypes
+import gc
+import json
 import multiprocessing
 import os
+import signal
 import sys
 import threading
 import time
+import weakref
+from collections import OrderedDict
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
-__all__ = ["SolverPool", "SessionRunner", "get_pool", "solve", "MAX_SECONDS", "GRACE_SECONDS",
-           "START_METHOD", "WORKERS"]
+__all__ = ["SolverPool", "SessionRunner", "ResultCache", "get_pool", "solve", "release_memory",
+           "MAX_SECONDS", "GRACE_SECONDS", "START_METHOD", "WORKERS", "CACHE_MB"]
 
 #: Start method of the worker processes (never fork: the server has threads).
 START_METHOD = os.environ.get("GEARCORE_START_METHOD", "spawn")
@@ -52,6 +84,16 @@ MAX_QUEUED_PER_WORKER = int(os.environ.get("GEARCORE_MAX_QUEUED", "4"))
 #: Sessions that can have a slot in the shared arrays at once (more still work, without
 #: progress or cancellation).
 N_SLOTS = 1024
+#: Default size of the server-wide result cache (``$GEARCORE_CACHE_MB`` at pool creation). [MB]
+CACHE_MB = 256.0
+#: Times one request is sent to the pool at most (the first try and the resubmissions
+#: after another session's solve broke the pool).
+MAX_ATTEMPTS = 4
+#: Shortest interval between two memory releases after sessions close. [s]
+RELEASE_INTERVAL = 5.0
+#: Delay between a session's close and the release (the server drops the page's
+#: document after the close hooks have run). [s]
+RELEASE_DELAY = 1.0
 _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 # --------------------------------------------------------------------------
@@ -60,16 +102,17 @@ _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 _CANCEL = None
 _PROGRESS = None
 _STARTED = None
+_WORKER_PID = None
 
 
-def _init_worker(cancel, progress, started, barrier):
+def _init_worker(cancel, progress, started, worker_pid, barrier):
     """Worker initializer: keep the shared arrays, load the compiled kernel, wait for the others.
 
     The barrier holds every worker until all have loaded the kernel, so the
     warm-up tasks land one per worker and `SolverPool.wait_ready` means ready.
     """
-    global _CANCEL, _PROGRESS, _STARTED
-    _CANCEL, _PROGRESS, _STARTED = cancel, progress, started
+    global _CANCEL, _PROGRESS, _STARTED, _WORKER_PID
+    _CANCEL, _PROGRESS, _STARTED, _WORKER_PID = cancel, progress, started, worker_pid
     import gearcore
 
     gearcore.simulate(scenario="steady", settle_mesh=0, show_mesh=2)
@@ -97,6 +140,7 @@ def solve(slot, generation, params, scenario, max_seconds):
     import gearcore
 
     if slot >= 0 and _STARTED is not None:
+        _WORKER_PID[slot] = os.getpid()  # who runs it, should the pool break meanwhile
         _STARTED[slot] = time.time()  # the time limit counts from here, not from submission
 
     def progress(fraction):
@@ -126,10 +170,123 @@ def solve(slot, generation, params, scenario, max_seconds):
 # --------------------------------------------------------------------------
 # In the server process
 # --------------------------------------------------------------------------
-class SolverPool:
-    """The server's worker processes (shared by every session)."""
+def cache_mb_from_env():
+    """``$GEARCORE_CACHE_MB`` as a number of megabytes (`CACHE_MB` if unset). [MB]"""
+    text = os.environ.get("GEARCORE_CACHE_MB", "").strip()
+    if not text:
+        return CACHE_MB
+    try:
+        mb = float(text)
+    except ValueError:
+        mb = float("nan")
+    if not mb >= 0 or mb == float("inf"):
+        raise ValueError(f"GEARCORE_CACHE_MB must be a number of megabytes >= 0 (0 turns the "
+                         f"result cache off), not {text!r}.")
+    return mb
 
-    def __init__(self, workers=WORKERS, start_method=START_METHOD):
+
+class ResultCache:
+    """Answers of successful solves, least recently used first out, bounded in bytes.
+
+    The key is the canonical JSON of the parameters (keys sorted) and the
+    scenario; the size of an entry is the bytes of its signal arrays.  Used from
+    the server's event loop; a lock makes it safe from other threads too.
+
+    Parameters
+    ----------
+    max_mb : float, optional
+        Bound on the signals kept. [MB] Default: ``$GEARCORE_CACHE_MB``, else
+        `CACHE_MB`; 0 turns the cache off.
+    """
+
+    def __init__(self, max_mb=None):
+        mb = cache_mb_from_env() if max_mb is None else float(max_mb)
+        self.max_bytes = int(mb * 1e6)
+        self.nbytes = 0
+        self.hits = 0
+        self.misses = 0
+        self._entries = OrderedDict()  # key -> (answer, nbytes), oldest first
+        self._lock = threading.Lock()
+
+    @property
+    def enabled(self):
+        return self.max_bytes > 0
+
+    def __len__(self):
+        return len(self._entries)
+
+    @staticmethod
+    def key(params, scenario):
+        """The cache key of a request, or None if its parameters are not plain JSON data."""
+        try:
+            return json.dumps([params, scenario], sort_keys=True, separators=(",", ":"),
+                              allow_nan=False)
+        except (TypeError, ValueError):
+            return None
+
+    @staticmethod
+    def size(answer):
+        """Bytes of the signal arrays of a worker's answer. [B]"""
+        return sum(int(getattr(v, "nbytes", 0)) for v in answer.get("signals", {}).values())
+
+    def get(self, key):
+        """A copy of the answer stored under `key`, marked ``meta["cached"]``, or None."""
+        if key is None or not self.enabled:
+            return None
+        with self._lock:
+            hit = self._entries.get(key)
+            if hit is None:
+                self.misses += 1
+                return None
+            self._entries.move_to_end(key)
+            self.hits += 1
+        answer = hit[0]
+        # new containers around the shared (read-only) arrays: a session may change its own
+        return {**answer, "signals": dict(answer["signals"]),
+                "meta": {**answer["meta"], "cached": True},
+                "params": copy.deepcopy(answer["params"])}
+
+    def put(self, key, answer):
+        """Keep a status "ok" answer (its arrays become read-only); returns True if kept."""
+        if key is None or not self.enabled or answer.get("status") != "ok":
+            return False
+        n = self.size(answer)
+        if n > self.max_bytes:
+            return False
+        for v in answer["signals"].values():
+            if hasattr(v, "flags"):
+                v.flags.writeable = False  # shared by every session served from the cache
+        entry = {**answer, "signals": dict(answer["signals"]), "meta": dict(answer["meta"]),
+                 "params": copy.deepcopy(answer["params"])}
+        with self._lock:
+            old = self._entries.pop(key, None)
+            if old is not None:
+                self.nbytes -= old[1]
+            self._entries[key] = (entry, n)
+            self.nbytes += n
+            while self.nbytes > self.max_bytes:
+                _, (_, m) = self._entries.popitem(last=False)
+                self.nbytes -= m
+        return True
+
+    def clear(self):
+        with self._lock:
+            self._entries.clear()
+            self.nbytes = 0
+
+
+class SolverPool:
+    """The server's worker processes (shared by every session) and its result cache.
+
+    Parameters
+    ----------
+    workers : int
+    start_method : {"spawn", "forkserver"}
+    cache_mb : float, optional
+        Size of the result cache [MB]; default ``$GEARCORE_CACHE_MB`` or `CACHE_MB`.
+    """
+
+    def __init__(self, workers=WORKERS, start_method=START_METHOD, cache_mb=None):
         if start_method == "fork":
             raise ValueError("start_method 'fork' is not safe in a threaded server; "
                              "allowed: spawn, forkserver.")
@@ -139,17 +296,23 @@ class SolverPool:
         self.cancel = self.ctx.RawArray("q", N_SLOTS)
         self.progress = self.ctx.RawArray("d", N_SLOTS)
         self.started = self.ctx.RawArray("d", N_SLOTS)  # wall time a worker took the solve
+        self.worker_pid = self.ctx.RawArray("q", N_SLOTS)  # pid of that worker (0: queued)
+        self.cache = ResultCache(cache_mb)
         self._lock = threading.Lock()
         self._queued = 0  # solves submitted and not answered, all sessions
         self._executor = None
         self._warm_futures = []
         self._free = list(range(N_SLOTS - 1, -1, -1))
+        self._ended = weakref.WeakKeyDictionary()  # broken executor -> pids ended on their own
         self.restarts = 0
+        self.closed = False  # shut down (start() opens it again)
+        self.submits = 0  # solves sent to the workers (cache hits are not)
 
     # -- life cycle --------------------------------------------------------
     def start(self):
         """Create and warm the workers (returns at once; warm-up runs in them)."""
         with self._lock:
+            self.closed = False
             if self._executor is None:
                 self._build()
         return self
@@ -162,7 +325,8 @@ class SolverPool:
         barrier = self.ctx.Barrier(self.workers)
         ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=self.ctx,
                                  initializer=_init_worker,
-                                 initargs=(self.cancel, self.progress, self.started, barrier))
+                                 initargs=(self.cancel, self.progress, self.started,
+                                           self.worker_pid, barrier))
         self._warm_futures = [ex.submit(_warm) for _ in range(self.workers)]
         self._executor = ex
 
@@ -176,10 +340,19 @@ class SolverPool:
         return self._executor
 
     def rebuild(self, broken):
-        """Replace executor `broken` (once, whoever notices first) by a new, warmed one."""
+        """Replace executor `broken` (once, whoever notices first) by a new, warmed one.
+
+        First notes which of its workers ended on their own (see `ended_on_its_own`).
+        """
         with self._lock:
             if self._executor is not broken:
                 return False
+        # outside the lock: the executor's thread takes it in the futures' done callbacks
+        ended = self._ended_pids(broken)
+        with self._lock:
+            if self._executor is not broken:
+                return False
+            self._ended[broken] = ended
             self._kill(broken)
             try:
                 broken.shutdown(wait=False, cancel_futures=True)
@@ -190,8 +363,50 @@ class SolverPool:
             return True
 
     @staticmethod
+    def _ended_pids(ex):
+        """Pids of the workers of broken executor `ex` that ended by themselves.
+
+        When a worker dies, the executor fails every future and then terminates
+        (SIGTERM) its other workers; wait for that (briefly), then every worker
+        that ended with another exit code (SIGKILL, a crash, an exit) is one
+        that broke the pool.  A worker still alive did not.
+        """
+        thread = getattr(ex, "_executor_manager_thread", None)
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout=2.0)
+        ended = set()
+        for proc in list((getattr(ex, "_processes", None) or {}).values()):
+            code = proc.exitcode
+            if code is not None and code != -signal.SIGTERM:
+                ended.add(proc.pid)
+        return frozenset(ended)
+
+    def ended_on_its_own(self, ex, pid):
+        """True if worker `pid` of broken executor `ex` died by itself (not terminated by it).
+
+        Known once `rebuild(ex)` has run; before that (or for an executor never
+        rebuilt) it is found now.
+        """
+        with self._lock:
+            ended = self._ended.get(ex)
+        if ended is None:
+            ended = self._ended_pids(ex)
+        return pid in ended
+
+    def kill_worker(self, ex, pid):
+        """Kill the worker `pid` of executor `ex`; False if it is not one of them."""
+        for proc in list((getattr(ex, "_processes", None) or {}).values()):
+            if proc.pid == pid:
+                try:
+                    proc.kill()
+                except Exception:  # noqa: BLE001 - already gone
+                    pass
+                return True
+        return False
+
+    @staticmethod
     def _kill(ex):
-        for proc in list(getattr(ex, "_processes", {}) .values()):
+        for proc in list((getattr(ex, "_processes", None) or {}).values()):
             try:
                 proc.kill()
             except Exception:  # noqa: BLE001 - already gone
@@ -204,10 +419,11 @@ class SolverPool:
     def pids(self):
         """Process ids of the current workers."""
         ex = self._executor
-        return [] if ex is None else [p.pid for p in getattr(ex, "_processes", {}).values()]
+        return [] if ex is None else [p.pid for p in (getattr(ex, "_processes", None) or {}).values()]
 
     def shutdown(self):
         with self._lock:
+            self.closed = True
             if self._executor is not None:
                 self._executor.shutdown(wait=False, cancel_futures=True)
                 self._executor = None
@@ -246,6 +462,8 @@ class SolverPool:
         """Start one solve; returns (executor, concurrent future)."""
         if slot >= 0:
             self.started[slot] = 0.0
+            self.worker_pid[slot] = 0
+        self.submits += 1
         ex = self.executor()
         try:
             return ex, self._count(ex.submit(solve, slot, generation, params, scenario, max_seconds))
@@ -268,14 +486,92 @@ def get_pool():
         return _POOL
 
 
+_RELEASE_LOCK = threading.Lock()
+_last_release = -1e9  # time.monotonic() of the last release
+_release_due = None  # when the scheduled release should run (None: none scheduled)
+_malloc_trim = None  # glibc's malloc_trim, looked up once (False: not available)
+
+
+def release_memory(force=False):
+    """Hand freed memory back to the system: `gc.collect()`, then glibc's ``malloc_trim(0)``.
+
+    Best effort and rate-limited: does nothing (returns False) if the last
+    release was less than `RELEASE_INTERVAL` ago, unless `force`.
+    """
+    global _last_release, _malloc_trim
+    with _RELEASE_LOCK:
+        now = time.monotonic()
+        if not force and now - _last_release < RELEASE_INTERVAL:
+            return False
+        _last_release = now
+    gc.collect()
+    if _malloc_trim is None:
+        _malloc_trim = False
+        if sys.platform.startswith("linux"):
+            try:
+                _malloc_trim = ctypes.CDLL("libc.so.6").malloc_trim  # glibc only (not musl)
+                _malloc_trim.argtypes, _malloc_trim.restype = [ctypes.c_size_t], ctypes.c_int
+            except (OSError, AttributeError):
+                _malloc_trim = False
+    if _malloc_trim:
+        try:
+            _malloc_trim(0)
+        except Exception:  # noqa: BLE001 - best effort
+            pass
+    return True
+
+
+def _release_memory_soon(loop=None):
+    """Schedule one `release_memory` on `loop` a moment from now (one at a time).
+
+    Several sessions closing together share one release, run at least
+    `RELEASE_DELAY` after the last of them asked and `RELEASE_INTERVAL` after
+    the previous one.  Without a running loop it releases now (rate-limited).
+    """
+    global _release_due
+
+    def run():
+        global _release_due
+        with _RELEASE_LOCK:
+            _release_due = None
+        release_memory(force=True)
+
+    if loop is None or loop.is_closed():
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:
+            release_memory()
+            return
+    with _RELEASE_LOCK:
+        now = time.monotonic()
+        # one is scheduled (unless it is long overdue: its loop stopped before it ran)
+        if _release_due is not None and now <= _release_due + RELEASE_INTERVAL:
+            return
+        delay = max(RELEASE_DELAY, _last_release + RELEASE_INTERVAL - now)
+        _release_due = now + delay
+    try:
+        loop.call_soon_threadsafe(loop.call_later, delay, run)
+    except RuntimeError:  # the loop is closed
+        with _RELEASE_LOCK:
+            _release_due = None
+        release_memory()
+
+
 BUSY_MESSAGE = ("The server is busy with other solves; try again in a moment. "
                 "Your settings are kept.")
 CRASH_MESSAGE = ("The solver process stopped unexpectedly and was replaced by a new one. "
                  "Your settings and the last plots are kept; change any value to solve again.")
 
 
+def _noop(*args):
+    return None
+
+
 class SessionRunner:
     """One session's requests: at most one in flight and one pending, the newest.
+
+    A request whose answer is in the pool's result cache is answered from it
+    (still through `on_result`, from the event loop) without a solve.
 
     Parameters
     ----------
@@ -285,22 +581,30 @@ class SessionRunner:
     on_progress : callable(generation, fraction)
     loop : asyncio event loop, optional
         The server's loop (the running one by default).
+    max_seconds : dict, optional
+        Time limit per scenario [s]; default `MAX_SECONDS`.
+    grace : float
+        Extra time before a silent worker is killed. [s]
+    cache : ResultCache, optional
+        Default: the pool's (``pool.cache``; none if the pool has none).
     """
 
     def __init__(self, pool, on_result, on_error, on_progress=None, loop=None,
-                 max_seconds=None, grace=GRACE_SECONDS):
+                 max_seconds=None, grace=GRACE_SECONDS, cache=None):
         self.pool = pool
         self.slot = pool.acquire_slot()
         self.on_result = on_result
         self.on_error = on_error
-        self.on_progress = on_progress or (lambda g, f: None)
+        self.on_progress = on_progress or _noop
         self._loop = loop
         self.max_seconds = dict(MAX_SECONDS if max_seconds is None else max_seconds)
         self.grace = grace
+        self.cache = getattr(pool, "cache", None) if cache is None else cache
         self._inflight = None
         self._pending = None
         self._closed = False
         self.started = []  # generations started, in order (for tests and the benchmark)
+        self.resubmitted = []  # generations sent again after another session broke the pool
 
     @property
     def loop(self):
@@ -344,46 +648,56 @@ class SessionRunner:
         finally:
             self._inflight = None
             nxt, self._pending = self._pending, None
-            if nxt is not None and not self._closed:
+            if self._closed:
+                self._free_slot()  # kept until the solve in flight had ended
+            elif nxt is not None:
                 self._launch(nxt)
 
     async def _solve(self, req):
         gen, limit = req.generation, self.max_seconds.get(req.scenario, 60.0)
+        cache = self.cache
+        key = cache.key(req.params, req.scenario) if cache is not None and cache.enabled else None
+        if key is not None:
+            hit = cache.get(key)
+            if hit is not None:
+                self.on_result(gen, req.scenario, hit)
+                return
         if getattr(self.pool, "busy", lambda: False)():
             self.on_error(gen, BUSY_MESSAGE)
             return
-        if self.slot >= 0:
-            self.pool.progress[self.slot] = 0.0
-        ex, cfut = self.pool.submit(self.slot, gen, req.params, req.scenario, limit)
-        fut = asyncio.wrap_future(cfut, loop=self.loop)
-        started = getattr(self.pool, "started", None)  # reset to 0 by pool.submit
-        timed_out = False
-        poll = 0.1 if req.scenario == "full" else 0.5
-        while True:
-            done, _ = await asyncio.wait({fut}, timeout=poll)
-            if done:
+        may_retry = True  # one resubmission of a solve that had started on a surviving worker
+        for attempt in range(MAX_ATTEMPTS):
+            ex, out, timed_out, pid = await self._attempt(req, limit)
+            if out is not None:
                 break
-            if req.scenario == "full" and self.slot >= 0:
-                self.on_progress(gen, self.pool.progress[self.slot])
-            # the limit counts from the moment a worker took the solve (waiting for a free
-            # or freshly started worker does not count)
-            t0 = started[self.slot] if started is not None and self.slot >= 0 else 0.0
-            t0 = t0 if t0 > 0 else time.time()
-            if time.time() > t0 + limit + self.grace and not timed_out:
-                timed_out = True
-                self.pool.kill_workers(ex)
-        try:
-            out = fut.result()
-        except (BrokenProcessPool, asyncio.CancelledError):
-            self.pool.rebuild(ex)
+            # the pool broke (BrokenProcessPool): a new one is built (in a thread: it waits
+            # for the broken executor to finish), then: whose fault was it?
+            await asyncio.to_thread(self.pool.rebuild, ex)
             if timed_out:
                 self.on_error(gen, f"The solver did not answer within {limit + self.grace:g} s and "
                                    "was restarted. Your settings and the last plots are kept.")
+                return
+            if self._closed or self._pending is not None:
+                self.on_error(gen, "")  # nobody waits for this answer any more: quiet
+                return
+            if getattr(self.pool, "closed", False):
+                self.on_error(gen, CRASH_MESSAGE)  # the server is stopping: no new pool
+                return
+            if pid == 0:
+                pass  # it was only queued: always send it again
+            elif may_retry and not (pid is not None and self.pool.ended_on_its_own(ex, pid)):
+                may_retry = False  # it ran on a worker the executor took down with the dead one
             else:
-                self.on_error(gen, CRASH_MESSAGE)
+                self.on_error(gen, CRASH_MESSAGE)  # its own worker died
+                return
+            self.resubmitted.append(gen)
+        else:
+            self.on_error(gen, CRASH_MESSAGE)
             return
         status = out.get("status")
         if status == "ok":
+            if key is not None:
+                cache.put(key, out)
             self.on_result(gen, req.scenario, out)
         elif status == "cancelled":
             self.on_error(gen, "")
@@ -398,9 +712,69 @@ class SessionRunner:
                 text = f"The solve failed: {out['message']}. The last good plots are kept."
             self.on_error(gen, text)
 
+    async def _attempt(self, req, limit):
+        """Send `req` to the pool once and wait for it.
+
+        Returns (executor, answer, timed_out, pid): `answer` is the worker's dict,
+        or None if the pool broke; then `timed_out` says whether this session's
+        worker was killed for its time limit, and `pid` is the worker that had
+        taken the solve (0: none had, it was still queued; None: unknown).
+        """
+        gen = req.generation
+        if self.slot >= 0:
+            self.pool.progress[self.slot] = 0.0
+        ex, cfut = self.pool.submit(self.slot, gen, req.params, req.scenario, limit)
+        fut = asyncio.wrap_future(cfut, loop=self.loop)
+        started = getattr(self.pool, "started", None)  # reset to 0 by pool.submit
+        worker_pid = getattr(self.pool, "worker_pid", None)
+        timed_out = False
+        poll = 0.1 if req.scenario == "full" else 0.5
+        while True:
+            done, _ = await asyncio.wait({fut}, timeout=poll)
+            if done:
+                break
+            if req.scenario == "full" and self.slot >= 0:
+                self.on_progress(gen, self.pool.progress[self.slot])
+            # the limit counts from the moment a worker took the solve (waiting for a free
+            # or freshly started worker does not count)
+            t0 = started[self.slot] if started is not None and self.slot >= 0 else 0.0
+            t0 = t0 if t0 > 0 else time.time()
+            if time.time() > t0 + limit + self.grace and not timed_out:
+                timed_out = True
+                # kill its own worker only: the others' solves are resubmitted
+                pid = worker_pid[self.slot] if worker_pid is not None else 0
+                if not (pid and self.pool.kill_worker(ex, pid)):
+                    self.pool.kill_workers(ex)
+        pid = None
+        if worker_pid is not None and self.slot >= 0:
+            pid = worker_pid[self.slot]
+        try:
+            return ex, fut.result(), timed_out, pid
+        except (BrokenProcessPool, asyncio.CancelledError):
+            return ex, None, timed_out, pid
+
     def close(self):
-        """The session ended: stop its solves and free its slot."""
+        """The session ended: stop its solves, free its slot, drop its callbacks.
+
+        The slot is freed once the solve in flight (cancelled here) has ended, so
+        a new session cannot inherit it while a worker still writes to it.  The
+        memory of the closed page is handed back a moment later
+        (`release_memory`, at most once every `RELEASE_INTERVAL` seconds).
+        """
+        if self._closed:
+            return
         self._closed = True
         self._pending = None
-        self.pool.release_slot(self.slot)
-        self.slot = -1
+        # the callbacks hold the session's state and views: let them go
+        self.on_result = self.on_error = self.on_progress = _noop
+        if self._inflight is None:
+            self._free_slot()
+        else:
+            self._cancel(2**62)
+        loop = self._loop
+        _release_memory_soon(None if loop is None or loop.is_closed() else loop)
+
+    def _free_slot(self):
+        if self.slot >= 0:
+            self.pool.release_slot(self.slot)
+            self.slot = -1

@@ -55,10 +55,6 @@ MEDIUM = 600  # below json's limit, beyond what recursive Python code survives w
 
 # Known failures, each naming the file and what to change; strict, so a fix shows up
 # as XPASS and the mark must go.
-R_ECHO_STATE = ("app/state.py apply_query: the message echoes the whole URL text ({text!r}) "
-                "(shorten it, e.g. reprlib to ~60 characters)")
-R_URL_JSON = ("app/state.py _parse_value: json.loads of 'faults' catches only JSONDecodeError; a "
-              "value nested 100000 deep raises RecursionError out of apply_query (catch it too)")
 
 def known(reason):
     return pytest.mark.xfail(strict=True, reason=reason)
@@ -119,7 +115,7 @@ URL_BAD = {
 }
 
 
-URL_KNOWN = {"faults-too-many": R_ECHO_STATE}
+URL_KNOWN = {}
 
 
 @pytest.mark.parametrize("name, text", [
@@ -150,8 +146,7 @@ def test_url_unknown_choice_keeps_the_current_one(query, fragment):
     assert len(reqs) == 1
 
 
-@pytest.mark.parametrize("depth", [
-    pytest.param(MEDIUM, marks=known(R_ECHO_STATE)), pytest.param(DEEP, marks=known(R_URL_JSON))])
+@pytest.mark.parametrize("depth", [MEDIUM, DEEP])
 def test_url_deeply_nested_faults_give_a_message(depth):
     s, problems, reqs = apply({"faults": nested_list(depth), "C_s": "70"})
     assert_clear(s.message, "faults")
@@ -159,7 +154,6 @@ def test_url_deeply_nested_faults_give_a_message(depth):
     assert len(reqs) == 1
 
 
-@known(R_ECHO_STATE)
 def test_url_very_long_value_gives_a_short_message():
     s, problems, reqs = apply({"C_s": "9" * 50_000})
     assert_clear(s.message, "C_s")

@@ -32,12 +32,10 @@ pytestmark = pytest.mark.slow
 #: A full run of about a second or two on this machine with few output samples: long
 #: enough to be caught in the middle.
 LONG = dict(t_runup=10.0, t_free=10.0, t_ramp=10.0, t_const=10.0, samples_per_mesh=8)
+#: A full run of about three seconds (a stiffer mesh: more steps): long enough to still be
+#: running while the other sessions' runs are started and their workers found.
+SLOW = dict(LONG, C=8e9)
 TIMEOUT = 120.0  # upper bound on any wait here [s]
-
-R_POOL = ("app/worker.py: all sessions share one ProcessPoolExecutor, and a SIGKILL of one "
-          "worker breaks it (BrokenProcessPool): every solve in flight, in any session, fails "
-          "with the crash message. Resubmit (once) the in-flight requests of the other sessions "
-          "on the rebuilt pool, or give each solve its own process.")
 
 
 class Session:
@@ -191,12 +189,12 @@ def test_sigkill_mid_solve_leaves_a_message_there_and_the_pool_whole(pool):
     asyncio.run(main())
 
 
-@pytest.mark.xfail(strict=True, reason=R_POOL)
 def test_sigkill_of_one_solve_spares_another_sessions_solve_in_flight(pool):
     async def main():
         a, b = await _two_sessions_with_plots(pool)
+        a.state.set_params(**SLOW)
+        b.state.set_params(**{**SLOW, "C_s": 70.0})  # other values: no answer from the cache
         for s in (a, b):
-            s.state.set_params(**LONG)
             await s.settle()
         a.state.scenario = "full"
         await a.running()
@@ -208,7 +206,79 @@ def test_sigkill_of_one_solve_spares_another_sessions_solve_in_flight(pool):
         await a.settle()
         await b.settle()
         assert a.state.message and a.state.message_kind == "danger"
+        assert a.errors[-1][1] == worker.CRASH_MESSAGE
+        assert not a.runner.resubmitted  # its own worker died: no second try
+        # the other session's solve was sent again to the new pool, without a word
         assert not b.errors, b.errors
+        assert b.runner.resubmitted == [b.state.generation]
+        assert b.state.run.scenario == "full" and not b.state.message
+        assert b.state.run.generation == b.state.generation
+        assert pool.restarts == 1
+        a.close()
+        b.close()
+
+    asyncio.run(main())
+
+
+def test_sigkill_resubmits_a_solve_that_was_only_queued(pool):
+    async def main():
+        loop = asyncio.get_running_loop()
+        a, b, c = (Session(pool, loop) for _ in range(3))
+        a.state.set_params(**SLOW)
+        b.state.set_params(**{**SLOW, "C_s": 70.0})  # other values: no answer from the cache
+        c.state.set_params(**{**SLOW, "C_s": 90.0})
+        for s in (a, b, c):
+            await s.settle()
+        await quiet(pool)
+        a.state.scenario = "full"
+        await a.running()
+        victim = await busy_worker(pool)
+        b.state.scenario = "full"
+        await b.running()
+        c.state.scenario = "full"  # both workers are busy: this one waits in the queue
+        await asyncio.sleep(0.2)
+        assert pool.worker_pid[c.runner.slot] == 0, "c's solve started: no worker was busy"
+        os.kill(victim, signal.SIGKILL)
+        for s in (a, b, c):
+            await s.settle()
+        assert a.errors and a.errors[-1][1] == worker.CRASH_MESSAGE
+        for s in (b, c):
+            assert not s.errors, s.errors
+            assert s.runner.resubmitted == [s.state.generation]
+            assert s.state.run.scenario == "full" and not s.state.message
+        for s in (a, b, c):
+            s.close()
+
+    asyncio.run(main())
+
+
+def test_a_frozen_worker_past_its_limit_spares_another_sessions_solve(pool):
+    limit, grace = 1.5, 0.5  # a's worker is killed 2 s after it took the solve
+
+    async def main():
+        loop = asyncio.get_running_loop()
+        a = Session(pool, loop, max_seconds={"steady": limit, "full": limit}, grace=grace)
+        b = Session(pool, loop)
+        a.state.set_params(**LONG)
+        b.state.set_params(**{**SLOW, "C_s": 70.0})  # still running when a's worker is killed
+        for s in (a, b):
+            await s.settle()
+        await quiet(pool)
+        a.state.scenario = "full"
+        await a.running()
+        frozen = await busy_worker(pool, window=0.2)
+        os.kill(frozen, signal.SIGSTOP)  # alive but silent: only the time limit can help
+        b.state.scenario = "full"
+        await b.running()
+        try:
+            await a.settle(timeout=limit + grace + 30)
+        finally:
+            if alive(frozen):
+                os.kill(frozen, signal.SIGKILL)
+        assert "did not answer" in a.state.message, a.state.message
+        await b.settle()
+        assert not b.errors, b.errors
+        assert b.runner.resubmitted == [b.state.generation]
         assert b.state.run.scenario == "full" and not b.state.message
         a.close()
         b.close()
