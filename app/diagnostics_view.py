@@ -12,13 +12,17 @@ shows, for the revolutions and noise chosen with its own controls:
   gearbox without its faults, same seed).
 
 Figures are built once; every update replaces ColumnDataSource data inside
-``pn.io.hold``.  The work is `gearcore.indicators.diagnose` (a steady run long
-enough for the revolutions chosen, and one for the baseline).
+`held`.  The work is `gearcore.indicators.diagnose` (a steady run long
+enough for the revolutions chosen, and one for the baseline).  In the dashboard
+it runs in the solver's worker processes (``compute``), so the server stays
+responsive for every session; an answer older than the newest request is dropped.
 """
 
 from __future__ import annotations
 
+import asyncio
 import math
+from contextlib import contextmanager
 
 import numpy as np
 import panel as pn
@@ -30,7 +34,44 @@ import gearcore
 from gearcore.indicators import INDICATORS, diagnose
 from gearcore.spectra import order_lines, order_spectrum
 
-__all__ = ["DiagnosticsView", "params_of"]
+__all__ = ["DiagnosticsView", "params_of", "diagnose_job", "held", "on_doc"]
+
+
+@contextmanager
+def held(doc=None):
+    """One batch of changes to a document's models, sent as one patch on exit.
+
+    Bokeh's own hold on the document (`doc`, else Panel's current one): the
+    changes go out as one patch when the block ends, whether or not the page has
+    reported itself ready (``pn.io.hold`` dropped the changes made before that).
+    """
+    doc = doc if doc is not None else pn.state.curdoc
+    if doc is None or doc.callbacks.hold_value:
+        yield
+        return
+    doc.hold("combine")
+    try:
+        yield
+    finally:
+        doc.unhold()
+
+
+def on_doc(doc, fn, *args):
+    """Call ``fn(*args)`` holding `doc`'s lock (a next-tick callback of a served page).
+
+    An answer from a worker process arrives in a task of the event loop, outside any
+    document callback; Bokeh accepts model changes of a served page only inside one.
+    """
+    if doc is not None and doc.session_context is not None:
+        doc.add_next_tick_callback(lambda: fn(*args))
+    else:
+        fn(*args)
+
+
+def diagnose_job(params, revolutions, snr_db, seed, shaft):
+    """`diagnose` with a healthy baseline, for a worker process (plain arguments)."""
+    return diagnose(gearcore.GearboxParams.from_dict(params), revolutions=revolutions,
+                    snr_db=snr_db, seed=seed, shaft=shaft, baseline=True)
 
 
 def params_of(obj):
@@ -59,12 +100,17 @@ class DiagnosticsView(pn.viewable.Viewer):
     shaft = param.Selector(default="pinion", objects=["pinion", "wheel"], doc="Shaft averaged.")
     message = param.String(default="", doc="Last error, or ''.")
 
-    def __init__(self, source=None, **params):
+    def __init__(self, source=None, compute=None, auto=True, **params):
+        """`compute`: ``await compute(fn, *args)`` runs ``fn(*args)`` elsewhere (a worker
+        process); without it the work is done in place.  `auto`: diagnose at once."""
         super().__init__(**params)
         self._p = params_of(source)
+        self._compute = compute
+        self._gen = 0
         self.diagnosis = None
         self._build()
-        self.refresh()
+        if auto:
+            self.refresh()
 
     # -- public --------------------------------------------------------------
     def show(self, source):
@@ -79,16 +125,48 @@ class DiagnosticsView(pn.viewable.Viewer):
     @param.depends("revolutions", "snr_db", "seed", "shaft", watch=True)
     def refresh(self):
         """Recompute and redraw for the current parameters and controls."""
-        self._layout.loading = True
+        self._gen += 1
+        args = (self._p.to_dict(), self.revolutions, self.snr_db, self.seed, self.shaft)
+        if self._compute is None:
+            self._busy(True)
+            try:
+                d = diagnose_job(*args)
+            except (ValueError, gearcore.SimulationError) as exc:
+                self._failed(exc)
+                return
+            finally:
+                self._busy(False)
+            self._done(d)
+        else:
+            asyncio.get_event_loop().create_task(
+                self._refresh_elsewhere(self._gen, args, pn.state.curdoc))
+
+    async def _refresh_elsewhere(self, gen, args, doc):
+        self._busy(True)
         try:
-            d = diagnose(self._p, revolutions=self.revolutions, snr_db=self.snr_db, seed=self.seed,
-                         shaft=self.shaft, baseline=True)
+            d = await self._compute(diagnose_job, *args)
         except (ValueError, gearcore.SimulationError) as exc:
-            self.message = str(exc)
-            self._status.object = f"**Not diagnosed:** {exc}"
+            on_doc(doc, self._answer, gen, self._failed, exc)
             return
-        finally:
-            self._layout.loading = False
+        except Exception as exc:  # noqa: BLE001 - a crashed worker: say so, keep the page
+            on_doc(doc, self._answer, gen, self._failed,
+                   f"the worker failed ({type(exc).__name__}); change a value to try again")
+            return
+        on_doc(doc, self._answer, gen, self._done, d)
+
+    def _answer(self, gen, fn, arg):
+        if gen == self._gen:  # an older answer than the newest request is dropped
+            fn(arg)
+
+    def _busy(self, on):
+        if on:
+            self._status.object = "*Diagnosing...*"
+
+    def _failed(self, exc):
+        self.message = str(exc)
+        self._status.object = f"**Not diagnosed:** {exc}"
+
+    def _done(self, d):
         self.message = ""
         self.diagnosis = d
         self._draw(d)
@@ -100,12 +178,12 @@ class DiagnosticsView(pn.viewable.Viewer):
                               "snr_db": {"type": pn.widgets.FloatSlider, "throttled": True}},
                      show_name=False, default_layout=pn.Row)
         opts = dict(height=260, sizing_mode="stretch_width", tools="pan,wheel_zoom,box_zoom,reset")
-        self.src_avg = ColumnDataSource({"x": [], "tsa": [], "ideal": []})
+        self.src_avg = ColumnDataSource({"x": [], "tsa": [], "ideal": []}, name="diag-average")
         self.src_res = ColumnDataSource({"x": [], "residual": [], "difference": []})
         self.src_ord = ColumnDataSource({"order": [], "amp": [], "top": []})
         self.src_lab = ColumnDataSource({"order": [], "amp": [], "text": []})
         self.src_ind = ColumnDataSource({"name": [], "value": [], "healthy": [], "ratio": [],
-                                         "meaning": []})
+                                         "meaning": []}, name="diag-indicators")
         f1 = figure(title="Synchronous average of the housing signal", x_axis_label="teeth passed",
                     y_axis_label="a_h [m/s^2]", **opts)
         f1.line("x", "ideal", source=self.src_avg, color="#999999", line_width=2,
@@ -154,7 +232,7 @@ class DiagnosticsView(pn.viewable.Viewer):
         lo = [int(round(ln.at)) for ln in lines]
         ind = d.indicators
         base = d.baseline or {}
-        with pn.io.hold():
+        with held():
             self.src_avg.data = {"x": x, "tsa": avg.x, "ideal": ideal.x}
             self.src_res.data = {"x": x, "residual": avg.residual(), "difference": avg.difference()}
             self.src_ord.data = {"order": orders[keep], "amp": amp[keep], "top": amp[keep]}

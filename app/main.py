@@ -30,7 +30,7 @@ else:
     # Bootstrap: every resource is served by the server itself (no web fonts from elsewhere)
     pn.template.BootstrapTemplate(
         title="gearcore: inter-teeth force and acceleration, live",
-        sidebar=[dashboard.controls],
+        sidebar=[dashboard.side_tabs],
         main=[dashboard.main],
         sidebar_width=390,
         header_background="#1f4e9c",

@@ -11,12 +11,14 @@ or a dict):
 - **fig. 5**: peak K_d against the error e for the error modes (0.1; e; 0),
   (0.5; e; 0) and (0.5; -e; 0).
 
-Both run in this process (a few dozen steady runs).  The figure is built once;
-updates replace the ColumnDataSource data inside ``pn.io.hold``.
+Both are a few dozen steady runs; in the dashboard they run in a solver worker
+process (``compute``), elsewhere in this process.  The figure is built once;
+updates replace the ColumnDataSource data in one batch (`held`).
 """
 
 from __future__ import annotations
 
+import asyncio
 import io
 import math
 
@@ -29,9 +31,32 @@ from bokeh.plotting import figure
 
 import gearcore
 
-from .diagnostics_view import params_of
+from .diagnostics_view import held, on_doc, params_of
 
-__all__ = ["SweepView"]
+__all__ = ["SweepView", "resonance_job", "fig5_job"]
+
+
+def resonance_job(params):
+    """Peak K_d and ISO K_v against N for `params` (a dict) with a softer mesh."""
+    from gearcore.sweep import RESONANCE_BASE, resonance_curve
+
+    base = {**params, **RESONANCE_BASE, "faults": params.get("faults", [])}
+    return resonance_curve(base=base, workers=0, progress=False)
+
+
+def fig5_job(params):
+    """Peak K_d against e for the three error modes of the paper's fig. 5 (a table)."""
+    import pyarrow as pa
+
+    from gearcore.sweep import fig5_points, sweep
+
+    pts = fig5_points(np.linspace(0.0, 30.0, 11))
+    t = sweep(points=pts, base=gearcore.GearboxParams.from_dict(params), workers=0,
+              indicators=False, progress=False)
+    mode = [f"({a:g}; {'-' if e < 0 or (e == 0 and math.copysign(1, e) < 0) else ''}e; 0)"
+            for a, e in zip(t.column("a_e").to_pylist(), t.column("e1_um").to_pylist())]
+    e = np.abs(np.asarray(t.column("e1_um").to_pylist()))
+    return t.append_column("mode", pa.array(mode)).append_column("e_um", pa.array(e))
 
 
 def _columns(table):
@@ -47,9 +72,13 @@ class SweepView(pn.viewable.Viewer):
     group = param.Selector(default="(none)", objects=["(none)"], doc="One curve per value of.")
     message = param.String(default="")
 
-    def __init__(self, table=None, source=None, **params):
+    def __init__(self, table=None, source=None, compute=None, **params):
+        """`compute`: ``await compute(fn, *args)`` runs ``fn(*args)`` in a worker process;
+        without it the named sweeps run in place."""
         super().__init__(**params)
         self._p = params_of(source)
+        self._compute = compute
+        self._gen = 0
         self._cols = {}
         self._build()
         if table is not None:
@@ -82,40 +111,49 @@ class SweepView(pn.viewable.Viewer):
 
     def run_resonance(self, event=None):
         """Peak K_d and ISO K_v against N for the current gearbox with a softer mesh."""
-        from gearcore.sweep import RESONANCE_BASE, resonance_curve
-
-        base = {**self._p.to_dict(), **RESONANCE_BASE, "faults": self._p.faults}
-        self._run(lambda: resonance_curve(base=base, workers=0, progress=False),
-                  x="N", y=["Kd_max", "K_v"])
+        return self._run(resonance_job, x="N", y=["Kd_max", "K_v"])
 
     def run_fig5(self, event=None):
         """Peak K_d against e for the three error modes of the paper's fig. 5."""
-        from gearcore.sweep import fig5_points, sweep
-
-        pts = fig5_points(np.linspace(0.0, 30.0, 11))
-
-        def go():
-            t = sweep(points=pts, base=self._p, workers=0, indicators=False, progress=False)
-            import pyarrow as pa
-
-            mode = [f"({a:g}; {'-' if e < 0 or (e == 0 and math.copysign(1, e) < 0) else ''}e; 0)"
-                    for a, e in zip(t.column("a_e").to_pylist(), t.column("e1_um").to_pylist())]
-            e = np.abs(np.asarray(t.column("e1_um").to_pylist()))
-            return t.append_column("mode", pa.array(mode)).append_column("e_um", pa.array(e))
-
-        self._run(go, x="e_um", y=["Kd_max"], group="mode")
+        return self._run(fig5_job, x="e_um", y=["Kd_max"], group="mode")
 
     # -- building ------------------------------------------------------------
-    def _run(self, fn, **view):
-        self._layout.loading = True
+    def _run(self, job, **view):
+        self._gen += 1
+        if self._compute is None:
+            self._status.object = "*Running...*"
+            try:
+                table = job(self._p.to_dict())
+            except (ValueError, gearcore.SimulationError) as exc:
+                self._failed(exc)
+                return
+            self._done(table, view)
+        else:
+            return asyncio.get_event_loop().create_task(
+                self._run_elsewhere(self._gen, job, view, pn.state.curdoc))
+
+    async def _run_elsewhere(self, gen, job, view, doc):
+        self._status.object = "*Running in a worker process...*"
         try:
-            table = fn()
+            table = await self._compute(job, self._p.to_dict())
         except (ValueError, gearcore.SimulationError) as exc:
-            self.message = str(exc)
-            self._status.object = f"**Sweep failed:** {exc}"
+            on_doc(doc, self._answer, gen, self._failed, exc)
             return
-        finally:
-            self._layout.loading = False
+        except Exception as exc:  # noqa: BLE001 - a crashed worker: say so, keep the page
+            on_doc(doc, self._answer, gen, self._failed,
+                   f"the worker failed ({type(exc).__name__}); try again")
+            return
+        on_doc(doc, self._answer, gen, self._done, table, view)
+
+    def _answer(self, gen, fn, *args):
+        if gen == self._gen:  # an older answer than the newest request is dropped
+            fn(*args)
+
+    def _failed(self, exc):
+        self.message = str(exc)
+        self._status.object = f"**Sweep failed:** {exc}"
+
+    def _done(self, table, view):
         self.message = ""
         self.table = table
         self.set_table(table, **view)
@@ -176,7 +214,7 @@ class SweepView(pn.viewable.Viewer):
                 colors.append(Category10_10[k % 10])
                 labels.append(yname if g is None else f"{yname}, {self.group} = {g}")
                 k += 1
-        with pn.io.hold():
+        with held():
             self.src.data = {"xs": xs, "ys": ys, "color": colors, "label": labels}
             self.fig.xaxis.axis_label = self.x
             self.fig.yaxis.axis_label = ", ".join(self.y)

@@ -3,11 +3,17 @@
 `Dashboard` is a `pn.viewable.Viewer` built once per browser session.  It owns
 a `DashboardState` (app/state.py), a `SessionRunner` on the server's
 `SolverPool` (app/worker.py) and a `gearcore.plotting.PanelSet` (the Bokeh
-figures, built once; every update only replaces ColumnDataSource data inside
-``pn.io.hold``).
+figures, built once; every update only replaces ColumnDataSource data, in one
+batch: `held`).
 
 Data flows one way: widget -> state -> runner -> worker process -> runner ->
 state -> views.
+
+The page: in the sidebar, the controls and (a second tab) the lessons through
+the paper's figures (app/lessons_view.py); in the main area, the five panels,
+the Diagnostics tab (app/diagnostics_view.py) and the Sweep tab
+(app/sweep_view.py).  Tabs are rendered only while shown, which keeps the page
+light; the Diagnostics and Sweep work runs in the solver's worker processes.
 """
 
 from __future__ import annotations
@@ -27,10 +33,16 @@ import gearcore
 from gearcore import GearboxParams
 from gearcore.plotting import PANELS, PanelSet, frame, render_png, x_scale
 
+from .diagnostics_view import DiagnosticsView, held
+from .lessons_view import LessonsView
 from .state import RESONANCE_BAND, DashboardState, Run
+from .sweep_view import SweepView
 from .worker import BUSY_MESSAGE, SessionRunner, get_pool
 
-__all__ = ["Dashboard", "GROUPS", "param_widget", "label_of"]
+__all__ = ["Dashboard", "GROUPS", "param_widget", "label_of", "FOCUS_COLOR", "held"]
+
+#: Outline of the plot a lesson points at.
+FOCUS_COLOR = "#e67e22"
 
 #: Control groups: title -> parameter names (faults and the motor speed have their own widgets).
 GROUPS = {
@@ -56,6 +68,8 @@ _BUSY_CSS = """
 .gc-bar > div { height: 6px; background: #1f4e9c; }
 """
 URL_DEBOUNCE_MS = 400
+#: The first solve starts when the page is ready, or this long after the session opened. [ms]
+FIRST_SOLVE_MS = 1500
 #: Live pages a server accepts; beyond it a new page gets a short "full" notice.
 MAX_SESSIONS = int(os.environ.get("GEARCORE_MAX_SESSIONS", "40"))
 FULL_MESSAGE = ("### The server is full\n\nIt already serves the most pages it can keep "
@@ -157,6 +171,7 @@ class Dashboard(pn.viewable.Viewer):
         self.runner = SessionRunner(pool or get_pool(), on_result=self._worker_result,
                                     on_error=self._worker_error, on_progress=self._worker_progress)
         self._syncing = False
+        self._first_done = False
         self._drawn = None  # (scenario, x_unit, extent, window) of the last frame
         self._zoom_pending = False
         self._url_pending = False
@@ -164,6 +179,7 @@ class Dashboard(pn.viewable.Viewer):
         self.plots = PanelSet()
         self._build_controls()
         self._build_main()
+        self._build_tabs()
         self.state.param.watch(self._on_run, ["run", "reference"])
         self.state.param.watch(self._on_x_unit, ["x_unit"])
         self.state.param.watch(self._on_busy, ["busy", "progress"])
@@ -184,7 +200,9 @@ class Dashboard(pn.viewable.Viewer):
             # Bokeh-model changes made before the page has connected would be lost:
             # read the link now, solve once the page is loaded.
             self.state.apply_query(query, request=False)
-            pn.state.onload(self.state.request)
+            pn.state.onload(self._first_request)
+            # and if the page's "ready" event is late (hidden tabs can hold it back), solve anyway
+            self.doc.add_timeout_callback(self._first_request, FIRST_SOLVE_MS)
         else:
             self.state.apply_query(query)
 
@@ -192,6 +210,11 @@ class Dashboard(pn.viewable.Viewer):
     # worker <-> state (the runner calls back on the event loop, outside the
     # document lock: hop onto the document with a next-tick callback)
     # ------------------------------------------------------------------
+    def _first_request(self):
+        if not self._first_done:
+            self._first_done = True
+            self.state.request()
+
     def _submit(self, req):
         self.runner.submit(req)
 
@@ -510,23 +533,84 @@ class Dashboard(pn.viewable.Viewer):
         self.dl_png = pn.widgets.FileDownload(callback=self._png_file, filename="gearcore_plots.png",
                                               label="Plots (PNG)", width=110, disabled=True,
                                               css_classes=["gc-dl-png"])
-        self.plot_pane = pn.pane.Bokeh(self.plots.layout, sizing_mode="stretch_width",
+        # the overview strip of the full run: placed on the page only while a full run is shown
+        self.overview_pane = pn.pane.Bokeh(self.plots.overview, sizing_mode="stretch_width",
+                                           css_classes=["gc-overview"])
+        self.overview_slot = pn.Column(sizing_mode="stretch_width", margin=0)
+        self.plot_pane = pn.pane.Bokeh(self.plots.layout, sizing_mode="stretch_width", min_width=600,
                                        css_classes=["gc-plots"])
         legend = " · ".join(f"<b>{sym}</b> {meaning} [{unit}]" for _, sym, unit, meaning in PANELS)
         self.plot_legend = pn.pane.HTML(
             f"<small>Top to bottom: {legend}. Dotted: tooth-pair boundaries; dashed: operating "
             "periods; red and green bars: the mesh period T and the natural period T_n of the mesh "
             "mode; grey: the pinned reference.</small>", sizing_mode="stretch_width", margin=(0, 5))
-        self.main = pn.Column(
+        self.main_top = pn.Column(
             pn.Row(self.busy, self.status,
                    sizing_mode="stretch_width"),
-            self.alert,
+            self.alert, sizing_mode="stretch_width")
+        self.plots_tab = pn.Column(
             pn.Row(self.pin, self.unpin, self.readout, self.dl_png, self.dl_csv, self.dl_npz,
                    sizing_mode="stretch_width"),
-            self.plot_legend, self.plot_pane, sizing_mode="stretch_width")
+            self.plot_legend, self.plot_pane, self.overview_slot, sizing_mode="stretch_width")
+
+    def _build_tabs(self):
+        """Lessons beside the controls; Diagnostics and Sweep beside the five panels."""
+        self._lesson_zoom = None
+        self.lessons = LessonsView(self.state, on_focus=self._outline, width=350, height=360)
+        self.lessons.param.watch(self._lesson_loaded, "generation")
+        self.diagnostics = DiagnosticsView(self.state.params, compute=self._compute, auto=False)
+        self.sweep = SweepView(source=self.state.params, compute=self._compute)
+        self._diag_of = None  # the parameters the Diagnostics tab shows
+        self.side_tabs = pn.Tabs(("Controls", self.controls), ("Lessons", self.lessons),
+                                 dynamic=True, sizing_mode="stretch_width", css_classes=["gc-side-tabs"])
+        self.main_tabs = pn.Tabs(("Force and acceleration", self.plots_tab),
+                                 ("Diagnostics", self.diagnostics), ("Sweep", self.sweep),
+                                 dynamic=True, sizing_mode="stretch_width", css_classes=["gc-main-tabs"])
+        self.main_tabs.param.watch(self._on_tab, "active")
+        self.main = pn.Column(self.main_top, self.main_tabs, sizing_mode="stretch_width")
+
+    async def _compute(self, fn, *args):
+        """Run ``fn(*args)`` in one of the solver's worker processes."""
+        pool = self.runner.pool
+        ex = pool.executor()
+        try:
+            return await asyncio.wrap_future(ex.submit(fn, *args))
+        except Exception as exc:
+            from concurrent.futures.process import BrokenProcessPool
+
+            if isinstance(exc, BrokenProcessPool):
+                pool.rebuild(ex)
+            raise
+
+    def _on_tab(self, event=None):
+        tab = self.main_tabs.active
+        p = self.state.params
+        if tab == 1:
+            key = p.to_json()
+            if key != self._diag_of:
+                self._diag_of = key
+                self.diagnostics.show(p)
+        elif tab == 2:
+            self.sweep.show(p)
+
+    # -- lessons: outline the plot that matters, zoom to the step's window --------
+    def _outline(self, signal):
+        for name, fig in self.plots.figures.items():
+            on = name == signal
+            color, width = (FOCUS_COLOR, 3) if on else ("#e5e5e5", 1)
+            if fig.outline_line_color != color or fig.outline_line_width != width:
+                fig.outline_line_color, fig.outline_line_width = color, width
+        if signal is not None and self.main_tabs.active != 0:
+            self.main_tabs.active = 0
+
+    def _lesson_loaded(self, event):
+        w = self.lessons.window
+        self._lesson_zoom = (self.lessons.generation, w) if w is not None else None
+        if w is not None and self.state.x_unit != w[2]:
+            self.state.x_unit = w[2]
 
     def __panel__(self):
-        return pn.Row(pn.Column(self.controls, width=380), self.main, sizing_mode="stretch_width")
+        return pn.Row(pn.Column(self.side_tabs, width=380), self.main, sizing_mode="stretch_width")
 
     # -- watchers ---------------------------------------------------------
     @staticmethod
@@ -563,7 +647,15 @@ class Dashboard(pn.viewable.Viewer):
         for w in (self.dl_csv, self.dl_npz, self.dl_png):
             w.disabled = self.state.run is None
         keep = all(e.name == "reference" for e in events)
-        self._draw(keep=keep)
+        z, run = self._lesson_zoom, self.state.run
+        if z is not None and run is not None and run.generation >= z[0]:
+            # the run a lesson asked for: show the step's window
+            self._lesson_zoom = None
+            self._draw(window=z[1][:2])
+        else:
+            self._draw(keep=keep)
+        if self.main_tabs.active == 1 and not keep:
+            self._on_tab()
 
     def _draw(self, window=None, keep=False):
         """Draw the shown run (and reference) in one batch."""
@@ -593,8 +685,12 @@ class Dashboard(pn.viewable.Viewer):
         """One batched update of the sources, ranges and readouts."""
         self._setting_range = True
         try:
-            with pn.io.hold(self.doc):
+            with held(self.doc):
                 self.plots.apply(fr, set_window=set_window, overview=overview)
+                if overview:
+                    want = [self.overview_pane] if self.plots.wants_overview(fr) else []
+                    if len(self.overview_slot.objects) != len(want):
+                        self.overview_slot.objects = want
                 self.readout.object = self._readout_html(fr)
                 if status is not None:
                     self.status.object = status

@@ -436,7 +436,7 @@ class PanelSet:
             ov = figure(height=110, tools="", toolbar_location=None, x_range=Range1d(0, 1),
                         y_range=Range1d(-1, 1), name="overview-fig", min_border_left=70,
                         title="Overview of the whole run (K_d): drag or resize the shaded window "
-                              "to zoom", visible=False, **sizing)
+                              "to zoom", **sizing)
             ov.title.text_font_size = "11px"
             ov.yaxis.axis_label = "K_d [-]"
             ov.yaxis.axis_label_text_font_size = "11px"
@@ -452,7 +452,10 @@ class PanelSet:
             ov.add_tools(rt)
             ov.yaxis.ticker.desired_num_ticks = 2
             self.overview = ov
-        self.layout = column(self.grid, self.overview, **sizing) if overview else self.grid
+        # The strip is for the full run: the page shows it (a layout of its own) only then.  A
+        # hidden figure inside the same layout would keep the browser's document from ever
+        # reporting itself ready.
+        self.layout = self.grid
         self._x_unit = "ms"
 
     @staticmethod
@@ -474,6 +477,11 @@ class PanelSet:
             self.overview.xaxis.axis_label = X_UNITS[x_unit]
         for hover, name, sym, unit in self.hovers:
             hover.tooltips = self._tooltips(name, sym, unit, x_unit)
+
+    @staticmethod
+    def wants_overview(fr):
+        """True for a frame of the full run (operating periods to pick from)."""
+        return bool(len(fr["periods"]["x"]))
 
     def apply(self, fr, *, set_window=True, overview=True):
         """Show a `frame`: replace source data and range ends only."""
@@ -505,10 +513,7 @@ class PanelSet:
             # (no bounds: bounds of the old unit would clamp the new window on the way)
             self.x_range.update(start=w0, end=w1, reset_start=e0, reset_end=e1)
         if overview and self.overview is not None:
-            full = bool(len(fr["periods"]["x"]))  # the strip is for the full run only
-            if self.overview.visible != full:
-                self.overview.visible = full
-            if not full:
+            if not self.wants_overview(fr):
                 return
             _set_columns(self.overview_source, fr["overview"])
             _set(self.overview_labels, fr["overview_labels"])

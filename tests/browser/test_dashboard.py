@@ -225,3 +225,40 @@ def test_time_axis_in_mesh_periods_and_a_preset(open_page):
     pg.wait("gc.widget('gc-w-C_s').value === 0")
     pg.page.locator(".gc-preset select").select_option("default")
     pg.wait_text("gc-status", "980 rpm", timeout=30_000)
+
+
+def test_diagnostics_tab_shows_the_average_and_indicators_of_the_current_gearbox(open_page):
+    pg = open_page("C_s=0.0")
+    pg.page.get_by_text("Diagnostics", exact=True).first.click()
+    pg.wait("(() => { const s = gc.src('diag-indicators'); return s && s.data.name && "
+            "s.data.name.length >= 10 })()", timeout=60_000)
+    names = pg.js("Array.from(gc.src('diag-indicators').data.name)")
+    assert {"fm4", "na4", "m6a"} <= set(names)
+    # the indicators are numbers, and the baseline column is filled
+    vals = pg.js("Array.from(gc.src('diag-indicators').data.value)")
+    assert all(v is not None for v in vals)
+    assert pg.js("gc.src('diag-average').data.tsa.length") > 100
+    # back to the plots: the five panels are still live
+    pg.page.get_by_text("Force and acceleration", exact=True).first.click()
+    before = pg.fingerprint("Da")
+    drag_slider(pg, "gc-w-C_s", 0.5)
+    pg.wait_changed(before, "Da")
+
+
+def test_lessons_load_the_figure_presets_in_order_and_outline_the_plot_that_matters(open_page):
+    pg = open_page()
+    pg.page.get_by_text("Lessons", exact=True).first.click()
+    pg.page.get_by_role("button", name="Start").first.click()
+    pg.wait_text("gc-lessons-text", "Lesson 1 of 13: Fig. 2", timeout=20_000)
+    pg.wait("gc.doc().get_model_by_name('fig-Kd').outline_line_color === '#e67e22'")
+    # the step's window: three mesh periods, in mesh periods T
+    pg.wait("(() => { const r = gc.doc().get_model_by_name('x_range'); "
+            "return Math.abs(r.start - 50) < 1e-6 && Math.abs(r.end - 53) < 1e-6 })()")
+    assert pg.js("gc.doc().get_model_by_name('fig-Da').outline_line_color") != "#e67e22"
+    before = pg.fingerprint("Kd")
+    pg.page.get_by_role("button", name="Next ▶").first.click()
+    pg.wait_text("gc-lessons-text", "Lesson 2 of 13: Fig. 3", timeout=20_000)
+    pg.wait_changed(before, "Kd")  # fig3's run is drawn: at resonance
+    pg.wait_text("gc-status", "at resonance", timeout=20_000)
+    pg.page.get_by_role("button", name="Leave lessons").first.click()
+    pg.wait("gc.doc().get_model_by_name('fig-Kd').outline_line_color !== '#e67e22'")
