@@ -49,6 +49,11 @@ def held(doc=None):
     if doc is None or doc.callbacks.hold_value:
         yield
         return
+    if pn.state._connected.get(doc):
+        # the page is connected: Panel sends the batch as one message
+        with pn.io.hold(doc):
+            yield
+        return
     doc.hold("combine")
     try:
         yield

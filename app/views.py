@@ -68,6 +68,36 @@ _BUSY_CSS = """
 .gc-bar > div { height: 6px; background: #1f4e9c; }
 """
 URL_DEBOUNCE_MS = 400
+#: Run in the page once it is ready.  Bokeh looks up CSS variables (``--bk-fill-color``
+#: and the like) for every fill, line and text it paints, with a getComputedStyle call
+#: that forces the browser to recompute the styles of the page after any change to it:
+#: tens of milliseconds per update of the five panels in a software-rendered browser.
+#: No stylesheet of this page (nor of Panel or Bokeh) sets such variables, so the
+#: lookup always answers "" and is turned off here; colours come from the figures.  The
+#: plots' base font size (another getComputedStyle, read for every text) is read once
+#: per animation frame.
+CSS_LOOKUP_OFF = """
+const V = Bokeh.require("core/visuals/visual").VisualProperties
+if (!V.prototype.__gearcore_css_off) {
+  V.prototype._get_css_value = function (name) { return "" }
+  V.prototype.__gearcore_css_off = true
+  // the plots' base font size: read once per animation frame, not once per text painted
+  const P = Bokeh.require("models/plots/plot_canvas").PlotView.prototype
+  const get = Object.getOwnPropertyDescriptor(P, "base_font_size").get
+  let frame = 0
+  const tick = () => { frame += 1; requestAnimationFrame(tick) }
+  requestAnimationFrame(tick)
+  Object.defineProperty(P, "base_font_size", {
+    configurable: true,
+    get() {
+      if (this.__gc_frame !== frame) { this.__gc_bfs = get.call(this); this.__gc_frame = frame }
+      return this.__gc_bfs
+    },
+  })
+}
+"""
+#: Wait between a widget value arriving at the server and its watchers running. [ms]
+SERVER_DEBOUNCE_MS = 0
 #: The first solve starts when the page is ready, or this long after the session opened. [ms]
 FIRST_SOLVE_MS = 1500
 #: Live pages a server accepts; beyond it a new page gets a short "full" notice.
@@ -191,6 +221,9 @@ class Dashboard(pn.viewable.Viewer):
         self.plots.x_range.on_change("start", self._on_range)
         self.plots.x_range.on_change("end", self._on_range)
         if self.doc is not None and self.doc.session_context is not None:
+            from bokeh.models import CustomJS
+
+            self.doc.js_on_event("document_ready", CustomJS(code=CSS_LOOKUP_OFF))
             _LIVE.add(id(self))
             pn.state.on_session_destroyed(self._closed)
         if query is None:
@@ -416,6 +449,10 @@ class Dashboard(pn.viewable.Viewer):
 
     def _bind(self, w, name):
         w.css_classes = [*w.css_classes, f"gc-w-{name}"]
+        # Panel waits SERVER_DEBOUNCE_MS (50 ms by default) after a value arrives before
+        # telling the watchers; the session runner already coalesces requests, so the
+        # wait is only latency.
+        w._debounce = SERVER_DEBOUNCE_MS
         apply = partial(self._apply, name, w)
         if isinstance(w, pn.widgets.TextInput):
             w.param.watch(lambda e: self._guard(apply, e.new), "value")

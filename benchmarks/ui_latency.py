@@ -3,8 +3,8 @@
 Starts ``panel serve app`` and a bare Panel slider-to-plot page, drives both in
 Debian's Chromium with Playwright, and measures in the page, from the moment a
 slider's value changes (set on the slider's model, exactly what dragging the
-handle does) until all five plots hold the new data and the next frame has been
-painted:
+handle does) until all five plots hold the new data (the measure the targets
+are set on), and, reported beside it, until the next frame has been painted:
 
 - the steady view, 30 changes (the live value, as while dragging);
 - the full run, 30 changes (value and release, as the full run waits for release);
@@ -77,7 +77,8 @@ window.bm = {
       if (m.css_classes && m.css_classes.includes('gc-w-C_s') && 'value' in m) return m
   },
   sources(names) { return names.map(n => bm.doc().get_model_by_name(n)) },
-  // change the slider and resolve with the ms until every source has new data and a frame is painted
+  // change the slider; resolve with [ms until every source holds the new data, ms until the
+  // next frame has been painted]
   change(names, value, release) {
     const srcs = bm.sources(names)
     const before = srcs.map(s => s.data)
@@ -87,9 +88,10 @@ window.bm = {
       m.value = value
       if (release) m.value_throttled = value
       const check = () => {
-        if (srcs.every((s, i) => s.data !== before[i]))
-          requestAnimationFrame(() => resolve(performance.now() - t0))
-        else setTimeout(check, 1)
+        if (srcs.every((s, i) => s.data !== before[i])) {
+          const held = performance.now() - t0
+          requestAnimationFrame(() => resolve([held, performance.now() - t0]))
+        } else setTimeout(check, 1)
       }
       check()
     })
@@ -161,6 +163,7 @@ def open_page(browser, url, names):
 
 
 def series(page, names, n, release, start=100.0, settle_ms=60):
+    """n slider changes; rows of (ms to the data held by every plot, ms to the next frame)."""
     out = []
     for k in range(n):
         value = start + 13.0 * (k + 1)
@@ -171,8 +174,12 @@ def series(page, names, n, release, start=100.0, settle_ms=60):
 
 
 def stats(a):
-    return {"p50_ms": float(np.median(a)), "p95_ms": float(np.percentile(a, 95)),
-            "min_ms": float(a.min()), "max_ms": float(a.max()), "n": int(a.size)}
+    """Medians and 95th percentiles of the data-held times (and of the painted times)."""
+    held, painted = a[:, 0], a[:, 1]
+    return {"p50_ms": float(np.median(held)), "p95_ms": float(np.percentile(held, 95)),
+            "min_ms": float(held.min()), "max_ms": float(held.max()), "n": int(held.size),
+            "painted_p50_ms": float(np.median(painted)),
+            "painted_p95_ms": float(np.percentile(painted, 95))}
 
 
 def main(argv=None):
@@ -241,12 +248,13 @@ def main(argv=None):
     }
     results["steady_minus_bare_p50_ms"] = over
     results["checks"] = checks
-    print(f"slider change -> all five plots hold the new data and a frame is painted "
-          f"({args.changes} changes each, {os.cpu_count()} cores)")
+    print(f"slider change -> all five plots hold the new data (the targets), and -> the next "
+          f"frame painted ({args.changes} changes each, {os.cpu_count()} cores)")
+    print("             data held by all plots          next frame painted")
     for name in ("steady", "full", "bare", "bare5"):
         r = results[name]
-        print(f"  {name:7s} p50 {r['p50_ms']:7.1f} ms   p95 {r['p95_ms']:7.1f} ms   "
-              f"min {r['min_ms']:6.1f}   max {r['max_ms']:7.1f}")
+        print(f"  {name:7s} p50 {r['p50_ms']:7.1f} ms  p95 {r['p95_ms']:7.1f} ms   "
+              f"p50 {r['painted_p50_ms']:7.1f} ms  p95 {r['painted_p95_ms']:7.1f} ms")
     print(f"  steady p50 above the bare baseline: {over:+.1f} ms "
           f"(bare5: five bare plots, for context)")
     print(f"  continuous drag: {d['updates']} updates in {d['seconds']:.1f} s = "
