@@ -146,7 +146,7 @@ def _dense(m, th, h, z, y5, k1, k3, k4, k5, k6, k7):
     return z[m] + th * (r2 + (1.0 - th) * (r3 + th * (r4 + (1.0 - th) * r5)))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def rhs_in_segment(t, z, p, e, f, pits, dz, pom_cap, cmode):
     """Equations of motion (paper Eq. 2-3; MODEL.md 2) in the integrated variables; writes dz.
 
@@ -170,13 +170,13 @@ def rhs_in_segment(t, z, p, e, f, pits, dz, pom_cap, cmode):
     dz[7] = (M2 - M_r) / p[P_IM]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def rhs(t, z, p, e, f, pits, dz):
     """Equations of motion (paper Eq. 2-3; MODEL.md 2) in the integrated variables; writes dz."""
     rhs_in_segment(t, z, p, e, f, pits, dz, math.inf, FREE)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def integrate(t, z, h, k1, t_out, i_out, i_stop, Y, p, e, f, pits, brk, rtol, atol, h_max,
               max_steps, pause_steps, stats):
     """Advance z with adaptive Dormand-Prince 5(4) until samples i_out..i_stop-1 are written.
@@ -426,7 +426,7 @@ def integrate(t, z, h, k1, t_out, i_out, i_stop, Y, p, e, f, pits, brk, rtol, at
     return STATUS_OK, t, h, i_out
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def sample_outputs(t_out, Y, p, e, f, pits, out):
     """Forces and accelerations at each sample, from the equations of motion (MODEL.md 11).
 
