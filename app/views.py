@@ -271,17 +271,10 @@ class Dashboard(pn.viewable.Viewer):
         self._on_doc(self.state.set_progress, gen, fraction)
 
     def _closed(self, session_context):
+        # the runner frees its slot and, a moment later, hands the memory of closed pages
+        # back to the system (app.worker.release_memory)
         self.runner.close()
         _LIVE.discard(id(self))
-        # give the memory of the closed page back to the system
-        import ctypes
-        import gc
-
-        gc.collect()
-        try:
-            ctypes.CDLL("libc.so.6").malloc_trim(0)
-        except (OSError, AttributeError):
-            pass
 
     # ------------------------------------------------------------------
     # controls
