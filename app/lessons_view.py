@@ -319,8 +319,7 @@ class LessonsView(pn.viewable.Viewer):
         self._prev.disabled = not self.active or i == 0
         self._next.disabled = not self.active or i == n - 1
         self._start.label = "Load again" if self.active else "Start"
-        self._start.description = ("Load this step's parameters again (undoes your changes)."
-                                   if self.active else "Load this lesson's parameters.")
+        # (no tooltip: it would open over the Next button beside it)
         self._leave.disabled = not self.active
 
     def __panel__(self):

@@ -588,13 +588,16 @@ class Dashboard(pn.viewable.Viewer):
         self._lesson_zoom = None
         self.lessons = LessonsView(self.state, on_focus=self._outline, width=350, height=360)
         self.lessons.param.watch(self._lesson_loaded, "generation")
-        self.diagnostics = DiagnosticsView(self.state.params, compute=self._compute, auto=False)
-        self.sweep = SweepView(source=self.state.params, compute=self._compute)
+        # Diagnostics and Sweep are built when first opened: most pages never open them,
+        # and their figures would add to every page's build
+        self.diagnostics = self.sweep = None
+        self._diag_slot = pn.Column(sizing_mode="stretch_width", margin=0)
+        self._sweep_slot = pn.Column(sizing_mode="stretch_width", margin=0)
         self._diag_of = None  # the parameters the Diagnostics tab shows
         self.side_tabs = pn.Tabs(("Controls", self.controls), ("Lessons", self.lessons),
                                  dynamic=True, sizing_mode="stretch_width", css_classes=["gc-side-tabs"])
         self.main_tabs = pn.Tabs(("Force and acceleration", self.plots_tab),
-                                 ("Diagnostics", self.diagnostics), ("Sweep", self.sweep),
+                                 ("Diagnostics", self._diag_slot), ("Sweep", self._sweep_slot),
                                  dynamic=True, sizing_mode="stretch_width", css_classes=["gc-main-tabs"])
         self.main_tabs.param.watch(self._on_tab, "active")
         self.main = pn.Column(self.main_top, self.main_tabs, sizing_mode="stretch_width")
@@ -615,6 +618,12 @@ class Dashboard(pn.viewable.Viewer):
     def _on_tab(self, event=None):
         tab = self.main_tabs.active
         p = self.state.params
+        if tab == 1 and self.diagnostics is None:
+            self.diagnostics = DiagnosticsView(p, compute=self._compute, auto=False)
+            self._diag_slot.objects = [self.diagnostics]
+        if tab == 2 and self.sweep is None:
+            self.sweep = SweepView(source=p, compute=self._compute)
+            self._sweep_slot.objects = [self.sweep]
         if tab == 1:
             key = p.to_json()
             if key != self._diag_of:
