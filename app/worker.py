@@ -443,6 +443,19 @@ class SolverPool:
             with self._lock:
                 self._free.append(slot)
 
+    def open_session(self):
+        """A page opened (counted, so that the last one closing can empty the cache)."""
+        with self._lock:
+            self._sessions = getattr(self, "_sessions", 0) + 1
+
+    def close_session(self):
+        """A page closed; the last one empties the result cache (it serves no one then)."""
+        with self._lock:
+            self._sessions = max(getattr(self, "_sessions", 0) - 1, 0)
+            last = self._sessions == 0
+        if last and self.cache is not None:
+            self.cache.clear()
+
     def busy(self):
         """True if more solves wait than `MAX_QUEUED_PER_WORKER` per worker."""
         return self._queued >= MAX_QUEUED_PER_WORKER * self.workers
@@ -557,6 +570,9 @@ def _release_memory_soon(loop=None):
         release_memory()
 
 
+#: How long a solve waits for room in a full queue before the session is told "busy". [s]
+BUSY_WAIT_SECONDS = float(os.environ.get("GEARCORE_BUSY_WAIT", "20"))
+BUSY_POLL_SECONDS = 0.1
 BUSY_MESSAGE = ("The server is busy with other solves; try again in a moment. "
                 "Your settings are kept.")
 CRASH_MESSAGE = ("The solver process stopped unexpectedly and was replaced by a new one. "
@@ -590,9 +606,11 @@ class SessionRunner:
     """
 
     def __init__(self, pool, on_result, on_error, on_progress=None, loop=None,
-                 max_seconds=None, grace=GRACE_SECONDS, cache=None):
+                 max_seconds=None, grace=GRACE_SECONDS, cache=None, busy_wait=None):
         self.pool = pool
+        self.busy_wait = BUSY_WAIT_SECONDS if busy_wait is None else float(busy_wait)
         self.slot = pool.acquire_slot()
+        getattr(pool, "open_session", _noop)()
         self.on_result = on_result
         self.on_error = on_error
         self.on_progress = on_progress or _noop
@@ -662,9 +680,19 @@ class SessionRunner:
             if hit is not None:
                 self.on_result(gen, req.scenario, hit)
                 return
-        if getattr(self.pool, "busy", lambda: False)():
-            self.on_error(gen, BUSY_MESSAGE)
-            return
+        busy = getattr(self.pool, "busy", lambda: False)
+        if busy():
+            # a full queue usually drains within a second or two (a class opening the page
+            # at once): wait for room, give way to a newer request, refuse only after a while
+            end = time.monotonic() + self.busy_wait
+            while busy() and time.monotonic() < end:
+                if self._pending is not None or self._closed:
+                    self.on_error(gen, "")  # superseded while waiting: nothing to say
+                    return
+                await asyncio.sleep(BUSY_POLL_SECONDS)
+            if busy():
+                self.on_error(gen, BUSY_MESSAGE)
+                return
         may_retry = True  # one resubmission of a solve that had started on a surviving worker
         for attempt in range(MAX_ATTEMPTS):
             ex, out, timed_out, pid = await self._attempt(req, limit)
@@ -767,6 +795,7 @@ class SessionRunner:
         self._pending = None
         # the callbacks hold the session's state and views: let them go
         self.on_result = self.on_error = self.on_progress = _noop
+        getattr(self.pool, "close_session", _noop)()
         if self._inflight is None:
             self._free_slot()
         else:

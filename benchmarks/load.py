@@ -225,6 +225,8 @@ class ClientSession(threading.Thread):
 
         for n, src in sources.items():
             src.on_change("data", on_data(n))
+            if len(src.data.get("Kd", [])):  # the first plots came with the page itself
+                changed[n] = time.monotonic()
         doc.callbacks.send_event(DocumentReady())  # as a browser does once the page is drawn
 
         async def drive():

@@ -329,10 +329,49 @@ def test_runner_refuses_when_the_server_is_busy():
         pool = FakePool()
         pool.busy = lambda: True
         errors = []
-        r = SessionRunner(pool, lambda *a: None, lambda g, t: errors.append((g, t)))
+        r = SessionRunner(pool, lambda *a: None, lambda g, t: errors.append((g, t)),
+                          busy_wait=0.2)
         r.submit(Request(1, {}, "steady"))
         await asyncio.sleep(0.05)
+        assert errors == [] and pool.jobs == []  # still waiting for room
+        await asyncio.sleep(0.4)
         assert errors == [(1, BUSY_MESSAGE)] and pool.jobs == []
+
+    asyncio.run(main())
+
+
+def test_runner_waits_for_room_in_a_full_queue_then_solves():
+    from app.worker import SessionRunner
+
+    async def main():
+        pool = FakePool()
+        free_at = asyncio.get_running_loop().time() + 0.3
+        pool.busy = lambda: asyncio.get_running_loop().time() < free_at
+        errors = []
+        r = SessionRunner(pool, lambda *a: None, lambda g, t: errors.append((g, t)), busy_wait=5)
+        r.submit(Request(1, {}, "steady"))
+        await asyncio.sleep(0.1)
+        assert pool.jobs == []  # the queue is full: nothing submitted yet
+        await asyncio.sleep(0.5)
+        assert len(pool.jobs) == 1 and errors == []  # room came: solved, no message
+
+    asyncio.run(main())
+
+
+def test_a_newer_request_replaces_one_waiting_for_room():
+    from app.worker import SessionRunner
+
+    async def main():
+        pool = FakePool()
+        free_at = asyncio.get_running_loop().time() + 0.3
+        pool.busy = lambda: asyncio.get_running_loop().time() < free_at
+        errors = []
+        r = SessionRunner(pool, lambda *a: None, lambda g, t: errors.append((g, t)), busy_wait=5)
+        r.submit(Request(1, {}, "steady"))
+        r.submit(Request(2, {"C_s": 10.0}, "steady"))
+        await asyncio.sleep(0.7)
+        assert errors == [(1, "")]  # the older one gave way silently
+        assert [j[0] for j in pool.jobs] == [2]  # only the newest was solved
 
     asyncio.run(main())
 

@@ -93,7 +93,8 @@ def run_requests(pool, requests):
 
     async def main():
         rec = Recorder()
-        r = worker.SessionRunner(pool, rec.on_result, rec.on_error, loop=asyncio.get_running_loop())
+        r = worker.SessionRunner(pool, rec.on_result, rec.on_error, loop=asyncio.get_running_loop(),
+                                 busy_wait=0)
         for req in requests:
             r.submit(req)
             await rec.next()
@@ -323,5 +324,37 @@ def test_a_second_session_at_the_same_values_is_served_without_a_solve(pool):
         assert b.state.run.params["seed"] == 7
         for s in (a, b):
             s.runner.close()
+
+    asyncio.run(main())
+
+
+class SlotPool(InlinePool):
+    """An InlinePool that counts open pages as the real pool does (SolverPool's code)."""
+
+    open_session = worker.SolverPool.open_session
+    close_session = worker.SolverPool.close_session
+
+    def __init__(self, cache_mb=None):
+        super().__init__(cache_mb)
+        import threading
+
+        self._lock = threading.Lock()
+
+
+def test_the_cache_is_emptied_when_the_last_page_closes():
+    pool = SlotPool(cache_mb=64)
+
+    async def main():
+        loop = asyncio.get_running_loop()
+        a, b = Recorder(), Recorder()
+        ra = worker.SessionRunner(pool, a.on_result, a.on_error, loop=loop, busy_wait=0)
+        rb = worker.SessionRunner(pool, b.on_result, b.on_error, loop=loop, busy_wait=0)
+        ra.submit(Request(1, dict(QUICK), "steady"))
+        await a.next()
+        assert len(pool.cache) == 1
+        ra.close()
+        assert len(pool.cache) == 1  # another page is still open: the run may serve it
+        rb.close()
+        assert len(pool.cache) == 0  # no page left: the memory goes back
 
     asyncio.run(main())
