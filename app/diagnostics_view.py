@@ -139,8 +139,6 @@ class DiagnosticsView(pn.viewable.Viewer):
             except (ValueError, gearcore.SimulationError) as exc:
                 self._failed(exc)
                 return
-            finally:
-                self._busy(False)
             self._done(d)
         else:
             asyncio.get_event_loop().create_task(
@@ -164,7 +162,7 @@ class DiagnosticsView(pn.viewable.Viewer):
             fn(arg)
 
     def _busy(self, on):
-        if on:
+        if on:  # the answer (or the failure) replaces the text
             self._status.object = "*Diagnosing...*"
 
     def _failed(self, exc):

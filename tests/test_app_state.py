@@ -340,15 +340,22 @@ def test_runner_refuses_when_the_server_is_busy():
     asyncio.run(main())
 
 
-def test_runner_waits_for_room_in_a_full_queue_then_solves():
+def _runner_on_a_queue_full_for(seconds):
+    """A runner on a FakePool whose queue is full for `seconds` (call inside the loop)."""
     from app.worker import SessionRunner
 
+    pool = FakePool()
+    free_at = asyncio.get_running_loop().time() + seconds
+    pool.busy = lambda: asyncio.get_running_loop().time() < free_at
+    errors = []
+    r = SessionRunner(pool, lambda *a: None, lambda g, t: errors.append((g, t)), busy_wait=5)
+    return pool, r, errors
+
+
+def test_runner_waits_for_room_in_a_full_queue_then_solves():
+
     async def main():
-        pool = FakePool()
-        free_at = asyncio.get_running_loop().time() + 0.3
-        pool.busy = lambda: asyncio.get_running_loop().time() < free_at
-        errors = []
-        r = SessionRunner(pool, lambda *a: None, lambda g, t: errors.append((g, t)), busy_wait=5)
+        pool, r, errors = _runner_on_a_queue_full_for(0.3)
         r.submit(Request(1, {}, "steady"))
         await asyncio.sleep(0.1)
         assert pool.jobs == []  # the queue is full: nothing submitted yet
@@ -359,14 +366,9 @@ def test_runner_waits_for_room_in_a_full_queue_then_solves():
 
 
 def test_a_newer_request_replaces_one_waiting_for_room():
-    from app.worker import SessionRunner
 
     async def main():
-        pool = FakePool()
-        free_at = asyncio.get_running_loop().time() + 0.3
-        pool.busy = lambda: asyncio.get_running_loop().time() < free_at
-        errors = []
-        r = SessionRunner(pool, lambda *a: None, lambda g, t: errors.append((g, t)), busy_wait=5)
+        pool, r, errors = _runner_on_a_queue_full_for(0.3)
         r.submit(Request(1, {}, "steady"))
         r.submit(Request(2, {"C_s": 10.0}, "steady"))
         await asyncio.sleep(0.7)
