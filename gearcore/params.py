@@ -467,6 +467,18 @@ def check_conditions(v):
         raise ValueError(f"Parameter 'load_factor' = {_short(v['load_factor'])} exceeds the motor's breakdown "
                          f"torque; allowed: load_factor < breakdown_ratio = {_short(v['breakdown_ratio'])} "
                          "(no operating point otherwise).")
+    # The operating point must turn the motor forwards: the Kloss slip at the load,
+    # s = s_b*(q - sqrt(q^2 - 1)) with q = breakdown_ratio/load_factor, below 1.
+    lam, lf = v["breakdown_ratio"], v["load_factor"]
+    s_n = 1.0 - v["n_rated_rpm"] / v["n_sync_rpm"]
+    q = lam / lf
+    s_op = s_n * (lam + math.sqrt(lam * lam - 1.0)) * (q - math.sqrt(q * q - 1.0))
+    if not s_op < 1.0:
+        raise ValueError(
+            f"Parameters n_rated_rpm = {_short(v['n_rated_rpm'])}, n_sync_rpm = {_short(v['n_sync_rpm'])}, "
+            f"load_factor = {_short(lf)}: the motor's operating slip would be {s_op:.3g}, so the motor "
+            "would not turn forwards; allowed: operating slip < 1 (raise n_rated_rpm towards n_sync_rpm "
+            "or lower load_factor).")
     faults = v["faults"]
     if not isinstance(faults, list):
         raise ValueError(f"Parameter 'faults' must be a list, not {type(faults).__name__}.")

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, Phase, event, given, note, settings, target
+from hypothesis import HealthCheck, Phase, event, example, given, note, settings, target
 from hypothesis import strategies as st
 
 import gearcore
@@ -464,6 +464,10 @@ def check_answer(answer, limit):
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
           phases=[Phase.explicit, Phase.reuse, Phase.generate, Phase.target])
 @given(values=param_dicts, scenario=st.sampled_from(["steady", "full"]))
+# found by an earlier search: a slow synchronous speed with a low rated speed put the
+# operating slip above 1 (a negative mesh period) and the sample grid came out empty
+@example(values={"load_factor": 1.956933819280975, "I_m": 1.0, "n_sync_rpm": 5446.342025826417},
+         scenario="full")
 def test_random_parameters_give_a_clear_error_or_finite_outputs_in_time(watchdog, values, scenario):
     note(f"values={values!r}, scenario={scenario!r}")
     answer = watchdog.run(values, scenario, LIMIT, timeout=LIMIT + GRACE)

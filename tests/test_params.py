@@ -159,6 +159,29 @@ def test_params_condition_load_below_breakdown(changes):
     _raises(["'load_factor'", "load_factor < breakdown_ratio"], GearboxParams, **changes)
 
 
+@pytest.mark.parametrize("changes", [
+    {"load_factor": 1.956933819280975, "n_sync_rpm": 5446.342025826417},   # found by hypothesis
+    {"n_sync_rpm": 6000.0, "n_rated_rpm": 100.0, "load_factor": 1.5},
+])
+def test_params_condition_motor_turns_forwards(changes):
+    # slip s = s_b*(q - sqrt(q^2 - 1)) >= 1 would put the operating point at or below
+    # standstill: a negative mesh period and an empty sample grid otherwise
+    v = GearboxParams().to_dict() | changes
+    lam, lf = v["breakdown_ratio"], v["load_factor"]
+    s_b = (1 - v["n_rated_rpm"] / v["n_sync_rpm"]) * (lam + math.sqrt(lam**2 - 1))
+    q = lam / lf
+    assert s_b * (q - math.sqrt(q**2 - 1)) >= 1.0       # the case is what it claims to be
+    _raises(["n_rated_rpm", "n_sync_rpm", "load_factor", "operating slip < 1"], GearboxParams, **changes)
+
+
+def test_params_condition_motor_slip_just_below_one_runs():
+    # the same motor at a lighter load turns forwards, and simulate gives a positive period
+    from gearcore import simulate
+    p = GearboxParams(n_sync_rpm=5446.342025826417, load_factor=0.5)
+    r = simulate(p)
+    assert r.meta["T"] > 0 and np.isfinite(r.Kd).all()
+
+
 def test_params_condition_breakdown_ratio_above_one():
     # the cross-condition of MODEL.md 9 (sqrt(lambda^2 - 1)); the bound is exclusive
     _raises(["'breakdown_ratio'", "1 < breakdown_ratio"], GearboxParams, breakdown_ratio=1.0,
