@@ -563,10 +563,6 @@ class Dashboard(pn.viewable.Viewer):
         self.dl_png = pn.widgets.FileDownload(callback=self._png_file, filename="gearcore_plots.png",
                                               label="Plots (PNG)", width=110, disabled=True,
                                               css_classes=["gc-dl-png"])
-        # the overview strip of the full run: placed on the page only while a full run is shown
-        self.overview_pane = pn.pane.Bokeh(self.plots.overview, sizing_mode="stretch_width",
-                                           css_classes=["gc-overview"])
-        self.overview_slot = pn.Column(sizing_mode="stretch_width", margin=0)
         self.plot_pane = pn.pane.Bokeh(self.plots.layout, sizing_mode="stretch_width", min_width=600,
                                        css_classes=["gc-plots"])
         legend = " · ".join(f"<b>{sym}</b> {meaning} [{unit}]" for _, sym, unit, meaning in PANELS)
@@ -581,7 +577,7 @@ class Dashboard(pn.viewable.Viewer):
         self.plots_tab = pn.Column(
             pn.Row(self.pin, self.unpin, self.readout, self.dl_png, self.dl_csv, self.dl_npz,
                    sizing_mode="stretch_width"),
-            self.plot_legend, self.plot_pane, self.overview_slot, sizing_mode="stretch_width")
+            self.plot_legend, self.plot_pane, sizing_mode="stretch_width")
 
     def _build_tabs(self):
         """Lessons beside the controls; Diagnostics and Sweep beside the five panels."""
@@ -726,10 +722,6 @@ class Dashboard(pn.viewable.Viewer):
         try:
             with held(self.doc):
                 self.plots.apply(fr, set_window=set_window, overview=overview)
-                if overview:
-                    want = [self.overview_pane] if self.plots.wants_overview(fr) else []
-                    if len(self.overview_slot.objects) != len(want):
-                        self.overview_slot.objects = want
                 self.readout.object = self._readout_html(fr)
                 if status is not None:
                     self.status.object = status

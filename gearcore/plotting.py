@@ -310,7 +310,7 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
     overview = {"x": x[oidx], "y": kd[oidx].astype(np.float32)}
     o_lo, o_hi = _y_range(kd)
     overview_labels = {"x": list(0.5 * (starts + ends)) if len(ps_x) else [],
-                       "y": [o_hi - 0.1 * (o_hi - o_lo)] * (len(starts) if len(ps_x) else 0),
+                       "y": [o_hi - 0.2 * (o_hi - o_lo)] * (len(starts) if len(ps_x) else 0),
                        "text": [PERIOD_NAMES.get(int(p), str(p)) for p in nums] if len(ps_x) else []}
 
     full = {k: np.asarray(sig[k][i0:i1], dtype=float) for k in ("Kd", "Da", "Dv")}
@@ -425,8 +425,6 @@ class PanelSet:
             self.sources[name] = {"bars": bars, "labels": labels}
             self.figures[name] = fig
         figs = [self.figures[name] for name, *_ in PANELS]
-        self.grid = gridplot([[f] for f in figs], merge_tools=True, toolbar_location="right"
-                             if interactive else None, **sizing)
         self.overview = None
         self.overview_source = None
         if overview:
@@ -452,9 +450,13 @@ class PanelSet:
             ov.add_tools(rt)
             ov.yaxis.ticker.desired_num_ticks = 2
             self.overview = ov
-        # The strip is for the full run: the page shows it (a layout of its own) only then.  A
-        # hidden figure inside the same layout would keep the browser's document from ever
-        # reporting itself ready.
+        # The strip is the grid's last row, always shown (the steady record or the full run).
+        # Not hidden: a hidden figure keeps the browser's document from ever reporting itself
+        # ready; not a layout of its own either: a second plot layout beside the grid inside
+        # Panel's Tabs keeps the grid's side panels from ever finishing, with the same effect.
+        rows = [[f] for f in figs] + ([[self.overview]] if overview else [])
+        self.grid = gridplot(rows, merge_tools=True, toolbar_location="right" if interactive else None,
+                             **sizing)
         self.layout = self.grid
         self._x_unit = "ms"
 
@@ -477,11 +479,6 @@ class PanelSet:
             self.overview.xaxis.axis_label = X_UNITS[x_unit]
         for hover, name, sym, unit in self.hovers:
             hover.tooltips = self._tooltips(name, sym, unit, x_unit)
-
-    @staticmethod
-    def wants_overview(fr):
-        """True for a frame of the full run (operating periods to pick from)."""
-        return bool(len(fr["periods"]["x"]))
 
     def apply(self, fr, *, set_window=True, overview=True):
         """Show a `frame`: replace source data and range ends only."""
@@ -513,8 +510,6 @@ class PanelSet:
             # (no bounds: bounds of the old unit would clamp the new window on the way)
             self.x_range.update(start=w0, end=w1, reset_start=e0, reset_end=e1)
         if overview and self.overview is not None:
-            if not self.wants_overview(fr):
-                return
             _set_columns(self.overview_source, fr["overview"])
             _set(self.overview_labels, fr["overview_labels"])
             e0, e1 = fr["extent"]

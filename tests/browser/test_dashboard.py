@@ -110,16 +110,24 @@ def test_full_run_from_a_link_shows_four_periods_and_zooms(open_page):
     assert dx == pytest.approx(3.0612244897959183 / 128, rel=1e-3)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "app/views.py Dashboard._show: the overview strip, a Bokeh pane placed in overview_slot "
-    "once a full run is shown, is sometimes (about 1 run in 4) not drawn: it shares the x "
-    "range and the period source with the five panels, which live in another pane. Fix: "
-    "one Bokeh layout for panels and strip without a hidden figure in it."))
 def test_full_run_shows_the_overview_strip(open_page):
     pg = open_page("scenario=full")
     pg.wait("JSON.stringify(gc.periods()) === '[1,2,3,4]'")
-    pg.wait("(() => { const m = gc.doc().get_model_by_name('overview-fig'); "
-            "return m != null && m.visible })()", timeout=15_000)
+    # the strip holds K_d over the whole run (0 to 3.5 s of the defaults) ...
+    pg.wait("(() => { const x = gc.src('overview').data.x; return x.length > 500 && x[0] < 1 && "
+            "x[x.length - 1] > 3400 })()", timeout=15_000)
+    # ... its four period labels, and it is drawn: its view painted, at a real size
+    pg.wait("gc.src('overview-labels').data.text.length === 4")
+    box = pg.js("""(() => {
+      const walk = (v) => {
+        if (v.model.name === 'overview-fig') return v
+        for (const c of (v.child_views || [])) { const f = walk(c); if (f) return f }
+        return null }
+      for (const root of Object.values(Bokeh.index)) {
+        const v = walk(root)
+        if (v) return {w: v.bbox.width, h: v.bbox.height, done: v.has_finished()} }
+      return null })()""")
+    assert box is not None and box["w"] > 300 and box["h"] > 60 and box["done"]
 
 
 def test_out_of_range_url_value_gives_a_message_and_page_stays_usable(open_page):
