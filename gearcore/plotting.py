@@ -8,7 +8,7 @@ The work is split in two:
 
 - `frame` is plain numpy: from a run (its ``signals`` and ``meta``), an x unit
   and a visible window it computes everything a plot shows -- the line data
-  (full resolution, or reduced per pixel with a peak-preserving MinMax-LTTB
+  (full resolution, or reduced per pixel with a peak-preserving MinMax
   method when the window holds too many samples), the grey reference, the
   tooth-pair and operating-period boundaries, the T and T_n scale bars, the y
   ranges and the Pearson correlations of K_d with Δa and Δv in the window.
@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from bokeh.layouts import column, gridplot
 from bokeh.models import (ColumnDataSource, Div, HoverTool, LabelSet, Legend, LegendItem,
                           Range1d, RangeTool)
@@ -49,7 +50,7 @@ X_UNITS = {"ms": "time t [ms]", "T": "time t/T [mesh periods]"}
 PERIOD_NAMES = {1: "1 run-up", 2: "2 free rotation", 3: "3 rising load", 4: "4 constant load"}
 #: A window holding at most this many samples is drawn at full resolution.
 FULL_RESOLUTION_LIMIT = 20_000
-#: Points per signal drawn when a window holds more samples (MinMax-LTTB).
+#: Points per signal drawn when a window holds more samples (MinMax: a minimum and a maximum per bucket).
 POINTS_PER_WINDOW = 4_000
 #: Panels that carry the T and T_n scale bars (text on a canvas is costly to redraw).
 SCALE_BAR_PANELS = ("Kd", "Da")
@@ -72,34 +73,73 @@ def x_scale(meta, x_unit):
     raise ValueError(f"x_unit = {x_unit!r}; allowed: 'ms' or 'T'.")
 
 
+@njit(cache=True, nogil=True)
+def _pearson(a, b):
+    # one pass over the common finite samples: sums of a, b and their products, centred on
+    # the first such sample (no cancellation for signals far from zero)
+    n = 0
+    a0 = b0 = 0.0
+    sa = sb = saa = sbb = sab = 0.0
+    for k in range(a.size):
+        x, y = a[k], b[k]
+        if not (math.isfinite(x) and math.isfinite(y)):
+            continue
+        if n == 0:
+            a0, b0 = x, y
+        x -= a0
+        y -= b0
+        n += 1
+        sa += x
+        sb += y
+        saa += x * x
+        sbb += y * y
+        sab += x * y
+    if n < 3:
+        return math.nan
+    cov = sab - sa * sb / n
+    va = saa - sa * sa / n
+    vb = sbb - sb * sb / n
+    if not (va > 0.0 and vb > 0.0):
+        return math.nan
+    return cov / math.sqrt(va * vb)
+
+
 def pearson(a, b):
     """Pearson correlation coefficient of two arrays over their common finite samples."""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    ok = np.isfinite(a) & np.isfinite(b)
-    if ok.sum() < 3:
-        return math.nan
-    a = a[ok] - a[ok].mean()
-    b = b[ok] - b[ok].mean()
-    den = math.sqrt(float(a @ a) * float(b @ b))
-    return float(a @ b) / den if den > 0 else math.nan
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    b = np.ascontiguousarray(b, dtype=np.float64)
+    if a.shape != b.shape:
+        raise ValueError(f"pearson: arrays of different lengths ({a.size} and {b.size}).")
+    return float(_pearson(a.ravel(), b.ravel()))
+
+
+def _union(n, parts):
+    """Sorted union of index arrays into range(n) (a mask: faster than np.unique here)."""
+    mask = np.zeros(n, dtype=bool)
+    for part in parts:
+        mask[part] = True
+    return np.flatnonzero(mask)
 
 
 def reduce_indices(x, y, n_out):
-    """Indices of at most `n_out` samples that keep the peaks of y(x) (MinMax-LTTB).
+    """Indices of at most `n_out` samples that keep the peaks of y(x) (MinMax).
 
-    Uses tsdownsample when it is installed, else a plain min/max per bucket.
+    The minimum and the maximum of each of n_out/2 equal buckets of x, so every
+    extreme of y survives (MinMax-LTTB, which then thins by triangle area, can drop
+    the highest peak of a run).  Uses tsdownsample when it is installed, else a
+    plain min/max per bucket of samples.
     """
     n = len(y)
     if n <= n_out:
         return np.arange(n)
     try:
-        from tsdownsample import MinMaxLTTBDownsampler, NaNMinMaxLTTBDownsampler
+        from tsdownsample import MinMaxDownsampler, NaNMinMaxDownsampler
 
+        n_out -= n_out % 2  # one minimum and one maximum per bucket
         if np.isnan(y).any():
-            idx = NaNMinMaxLTTBDownsampler().downsample(x, y, n_out=n_out)
+            idx = NaNMinMaxDownsampler().downsample(x, y, n_out=n_out)
         else:
-            idx = MinMaxLTTBDownsampler().downsample(x, y, n_out=n_out)
+            idx = MinMaxDownsampler().downsample(x, y, n_out=n_out)
         return np.asarray(idx, dtype=np.int64)
     except ImportError:  # pragma: no cover - exercised only without tsdownsample
         buckets = np.array_split(np.arange(n), max(1, n_out // 2))
@@ -228,8 +268,7 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
     if full_res:
         idx = slice(None)
     else:
-        idx = np.unique(np.concatenate([reduce_indices(xs, ys[name], max(n_out // 2, 2))
-                                        for name, *_ in PANELS]))
+        idx = _union(n_win, [reduce_indices(xs, ys[name], max(n_out // 2, 2)) for name, *_ in PANELS])
     lines = {"x": xs[idx].astype(np.float64), "t_ms": t_ms[idx], "tooth": tooth[idx],
              "period": period[idx]}
     refs = {"x": np.empty(0)}
@@ -242,8 +281,8 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
         if len(ref_x) <= FULL_RESOLUTION_LIMIT:
             ridx = slice(None)
         else:
-            ridx = np.unique(np.concatenate([reduce_indices(ref_x, rys[name], max(n_out // 2, 2))
-                                             for name, *_ in PANELS]))
+            ridx = _union(len(ref_x), [reduce_indices(ref_x, rys[name], max(n_out // 2, 2))
+                                       for name, *_ in PANELS])
         refs = {"x": ref_x[ridx].astype(np.float64)}
     y_ranges = {}
     for name, *_ in PANELS:
