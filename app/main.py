@@ -21,7 +21,8 @@ import panel as pn  # noqa: E402
 
 from app.views import FULL_MESSAGE, Dashboard, server_full  # noqa: E402
 
-pn.extension(notifications=False, design="bootstrap")
+# "filedropper": FilePond, the chunked upload of the parameter and sweep files (app/uploads.py)
+pn.extension("filedropper", notifications=False, design="bootstrap")
 
 if server_full():
     pn.pane.Markdown(FULL_MESSAGE, css_classes=["gc-full"]).servable(title="gearcore")

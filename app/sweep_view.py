@@ -32,8 +32,14 @@ from bokeh.plotting import figure
 import gearcore
 
 from .diagnostics_view import held, on_doc, params_of
+from .uploads import ChunkedUpload
 
-__all__ = ["SweepView", "resonance_job", "fig5_job"]
+__all__ = ["MAX_SWEEP_FILE_BYTES", "SweepView", "resonance_job", "fig5_job"]
+
+#: Largest sweep file the tab takes [bytes]: about 25,000 sweep runs or 1,000 dataset
+#: examples (with their averaged signals).  Its table, unpacked, takes a few times as
+#: much memory on the server, per session that uploads one.
+MAX_SWEEP_FILE_BYTES = 10_000_000
 
 
 def resonance_job(params):
@@ -169,30 +175,33 @@ class SweepView(pn.viewable.Viewer):
         self.fig.multi_line("xs", "ys", source=self.src, color="color", line_width=2,
                             legend_field="label")
         self.fig.legend.location = "top_left"
-        self._upload = pn.widgets.FileInput(accept=".parquet")
-        self._upload.param.watch(self._on_upload, "value")
+        self._upload = ChunkedUpload(on_file=self._on_upload, on_too_large=self._too_large,
+                                     max_bytes=MAX_SWEEP_FILE_BYTES, css_classes=["gc-sweep-load"])
         b1 = pn.widgets.Button(label="Resonance curve (K_d and ISO K_v against N)")
         b1.on_click(self.run_resonance)
         b2 = pn.widgets.Button(label="Fig. 5 (K_d against e)")
         b2.on_click(self.run_fig5)
         controls = pn.Param(self.param, parameters=["x", "y", "group"], show_name=False,
                             widgets={"y": pn.widgets.MultiChoice}, default_layout=pn.Row)
-        self._status = pn.pane.Markdown("", sizing_mode="stretch_width")
+        self._status = pn.pane.Markdown("", sizing_mode="stretch_width",
+                                        css_classes=["gc-sweep-status"])
         self._layout = pn.Column(pn.Row(b1, b2, pn.pane.Markdown("or a sweep file:"), self._upload),
                                  controls, self._status,
                                  pn.pane.Bokeh(self.fig, sizing_mode="stretch_width"),
                                  sizing_mode="stretch_width")
 
-    def _on_upload(self, event):
-        if not event.new:
-            return
+    def _on_upload(self, name, data):
         import pyarrow.parquet as pq
 
         try:
-            self.set_table(pq.read_table(io.BytesIO(event.new)))
-            self._status.object = f"{self._upload.filename}: {len(self._cols.get('point', []))} rows"
+            self.set_table(pq.read_table(io.BytesIO(data)))
+            self._status.object = f"{name}: {len(self._cols.get('point', []))} rows"
         except Exception as exc:  # a file that is not a sweep table
             self._status.object = f"**Not a sweep table:** {exc}"
+
+    def _too_large(self, name, nbytes):
+        self._status.object = (f"**Not loaded:** '{name}' is over {MAX_SWEEP_FILE_BYTES} bytes; "
+                               f"a sweep file may have at most {MAX_SWEEP_FILE_BYTES} bytes.")
 
     @param.depends("x", "y", "group", watch=True)
     def _draw(self):

@@ -31,12 +31,14 @@ import param
 
 import gearcore
 from gearcore import GearboxParams
+from gearcore.params import MAX_PARAMS_FILE_BYTES
 from gearcore.plotting import PANELS, PanelSet, frame, render_png, x_scale
 
 from .diagnostics_view import DiagnosticsView, held
 from .lessons_view import LessonsView
 from .state import RESONANCE_BAND, DashboardState, Run
 from .sweep_view import SweepView
+from .uploads import ChunkedUpload
 from .worker import BUSY_MESSAGE, SessionRunner, get_pool
 
 __all__ = ["Dashboard", "GROUPS", "param_widget", "label_of", "FOCUS_COLOR", "held"]
@@ -327,10 +329,10 @@ class Dashboard(pn.viewable.Viewer):
         self.other_card.param.watch(self._build_other, "collapsed")
         cards.append(self.other_card)
 
-        self.file_in = pn.widgets.FileInput(accept=".json,application/json", multiple=False,
-                                            css_classes=["gc-load"],
-                                            sizing_mode="stretch_width")
-        self.file_in.param.watch(self._on_file, "value")
+        # in chunks, refused in the browser over the limit: a big file cannot close the page
+        self.file_in = ChunkedUpload(on_file=self._on_file, on_too_large=self._file_too_large,
+                                     max_bytes=MAX_PARAMS_FILE_BYTES, css_classes=["gc-load"],
+                                     sizing_mode="stretch_width")
         self.dl_json = pn.widgets.FileDownload(callback=self._params_file, filename="gearcore_params.json",
                                                label="Parameters (JSON)", button_type="default", css_classes=["gc-dl-json"],
                                                sizing_mode="stretch_width")
@@ -802,11 +804,13 @@ class Dashboard(pn.viewable.Viewer):
             loc.search = search
 
     # -- files ------------------------------------------------------------------
-    def _on_file(self, event):
-        data = event.new
-        if data is None:
-            return
-        self.state.load_json(data, self.file_in.filename or "parameters")
+    def _on_file(self, name, data):
+        self.state.load_json(data, name or "parameters")
+
+    def _file_too_large(self, name, nbytes):
+        self.state._say(f"'{name}' is over {MAX_PARAMS_FILE_BYTES} bytes; a parameter file may "
+                        f"have at most {MAX_PARAMS_FILE_BYTES} bytes. Nothing was changed.",
+                        "warning")
 
     def _params_file(self):
         return io.StringIO(self.state.params_json())

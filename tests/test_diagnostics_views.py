@@ -36,3 +36,26 @@ def test_sweep_view_draws_one_curve_per_group():
     s.y = ["Kd_max"]
     assert s.src.data["label"] == ["Kd_max, C_s = 0.0", "Kd_max, C_s = 50.0"]
     assert list(s.src.data["ys"][1]) == t.column("Kd_max").to_pylist()[1::2]
+
+
+def test_sweep_view_loads_an_uploaded_sweep_file_and_refuses_a_bad_or_large_one():
+    import io
+
+    import pyarrow.parquet as pq
+
+    from app.sweep_view import MAX_SWEEP_FILE_BYTES, SweepView
+    from gearcore.sweep import sweep
+
+    t = sweep({"e1_um": [5.0, 10.0]}, workers=0, progress=False, indicators=False)
+    buf = io.BytesIO()
+    pq.write_table(t, buf)
+    s = SweepView()
+    assert s._upload.max_file_size == "10MB" and s._upload.max_bytes == MAX_SWEEP_FILE_BYTES
+    s._upload.on_file("e.parquet", buf.getvalue())
+    assert s._status.object == "e.parquet: 2 rows" and s.x is not None
+    shown = dict(s.src.data)
+    s._upload.on_file("notes.txt", b"not parquet")
+    assert s._status.object.startswith("**Not a sweep table:**")
+    s._upload.on_too_large("huge.parquet", MAX_SWEEP_FILE_BYTES + 1)
+    assert "huge.parquet" in s._status.object and str(MAX_SWEEP_FILE_BYTES) in s._status.object
+    assert s.src.data == shown  # the curves shown are kept

@@ -122,7 +122,9 @@ def server(tmp_path_factory):
     fh = open(log, "w")
     proc = subprocess.Popen(
         [sys.executable, "-m", "panel", "serve", "app", "--port", str(port),
-         "--address", "127.0.0.1", "--allow-websocket-origin", f"127.0.0.1:{port}"],
+         "--address", "127.0.0.1", "--allow-websocket-origin", f"127.0.0.1:{port}",
+         # the Docker image's limit (scripts/docker-entrypoint): big uploads must survive it
+         "--websocket-max-message-size", str(4 * 2**20)],
         cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, env=env)
     srv = Server(proc, port)
     deadline = time.monotonic() + 90

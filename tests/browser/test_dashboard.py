@@ -187,21 +187,85 @@ def test_pin_as_reference_overlays_the_run_in_grey_until_cleared(open_page):
     pg.wait("gc.src('refs').data.x.length === 0")
 
 
-def test_load_parameters_file_and_a_bad_file_changes_nothing(open_page, tmp_path):
+def upload(pg, cls, name, data):
+    """Give the upload widget `.cls` (a FileDropper: FilePond's file input) a file."""
+    pg.page.locator(f".{cls} input[type=file]").set_input_files(
+        files=[{"name": name, "mimeType": "application/json", "buffer": data}])
+
+
+def test_load_parameters_file_and_a_bad_file_changes_nothing(open_page):
     import json
 
     pg = open_page()
-    good = tmp_path / "params.json"
-    good.write_text(json.dumps({"C_s": 0.0, "faults": [{"kind": "broken", "tooth": 7}]}))
-    pg.page.locator(".gc-load input[type=file]").set_input_files(str(good))
+    good = json.dumps({"C_s": 0.0, "faults": [{"kind": "broken", "tooth": 7}]}).encode()
+    upload(pg, "gc-load", "params.json", good)
     pg.wait("gc.widget('gc-w-C_s').value === 0 && gc.maxabs('Kd') > 3")
     pg.wait("gc.widget('gc-fault-tooth').value === 7")
+    assert "params.json" in pg.wait_message("Loaded the parameters")
     shown = pg.fingerprint("Kd")
-    bad = tmp_path / "bad.json"
-    bad.write_text('{"C_s": 5000}')
-    pg.page.locator(".gc-load input[type=file]").set_input_files(str(bad))
+    upload(pg, "gc-load", "bad.json", b'{"C_s": 5000}')  # out of range
     assert "C_s" in pg.wait_message("Nothing was changed")
+    upload(pg, "gc-load", "broken.json", b'{"C_s": 50,')  # malformed
+    assert "broken.json" in pg.wait_message("broken.json")
+    upload(pg, "gc-load", "deep.json", b'{"faults": ' + b"[" * 100_000 + b"]" * 100_000 + b"}")
+    assert "Nothing was changed" in pg.wait_message("deep.json")
     assert pg.js("gc.widget('gc-w-C_s').value") == 0 and pg.fingerprint("Kd") == shown
+
+
+def test_uploading_a_file_of_several_mb_gives_a_message_and_the_page_stays_usable(open_page):
+    from gearcore.params import MAX_PARAMS_FILE_BYTES
+
+    pg = open_page()
+    # 5 MB: over the server's websocket message limit (4 MiB, as in the Docker image), so
+    # sent in one message it would close the connection; the widget refuses it unsent
+    upload(pg, "gc-load", "big.json", b'{"C_s": 10' + b" " * 5_000_000 + b"}")
+    status = pg.page.locator(".gc-load .filepond--file-status").first
+    status.wait_for(timeout=10_000)
+    pg.page.wait_for_function("(el) => el.textContent.includes('Maximum file size is 1 MB')",
+                              arg=status.element_handle(), timeout=10_000)
+    assert "too large" in status.inner_text()
+    before = pg.fingerprint("Da")
+    drag_slider(pg, "gc-w-C_s", 0.0)  # the page still draws
+    pg.wait_changed(before, "Da")
+    pg.wait("gc.widget('gc-w-C_s').value === 0")
+    # a page that skips the browser's check: the server drops the file after its limit
+    pg.js("gc.model('gc-load').max_file_size = null")
+    upload(pg, "gc-load", "big2.json", b'{"C_s": 10' + b" " * 1_500_000 + b"}")
+    msg = pg.wait_message("big2.json")
+    assert str(MAX_PARAMS_FILE_BYTES) in msg and "Nothing was changed" in msg
+    shown = pg.fingerprint("Da")
+    drag_slider(pg, "gc-w-C_s", 0.5)
+    pg.wait_changed(shown, "Da")
+
+
+def test_sweep_tab_loads_a_sweep_file_and_refuses_a_bad_or_large_one(open_page):
+    import io
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    pg = open_page()
+    pg.page.get_by_text("Sweep", exact=True).first.click()
+    pg.page.locator(".gc-sweep-load input[type=file]").wait_for(state="attached", timeout=20_000)
+    buf = io.BytesIO()
+    pq.write_table(pa.table({"point": [0, 1, 2], "status": ["ok"] * 3,
+                             "e1_um": [0.0, 10.0, 20.0], "Kd_max": [1.1, 1.4, 1.9]}), buf)
+
+    def send(name, data):  # browsers give .parquet files no type
+        pg.page.locator(".gc-sweep-load input[type=file]").set_input_files(
+            files=[{"name": name, "mimeType": "", "buffer": data}])
+
+    send("e.parquet", buf.getvalue())
+    pg.wait_text("gc-sweep-status", "e.parquet: 3 rows")
+    send("notes.parquet", b"not a table")
+    pg.wait_text("gc-sweep-status", "Not a sweep table")
+    send("huge.parquet", b"\0" * 12_000_000)  # over the 10 MB of a sweep file
+    pg.page.locator(".gc-sweep-load .filepond--file-status").filter(
+        has_text="Maximum file size is 10 MB").first.wait_for(timeout=20_000)
+    pg.page.get_by_text("Force and acceleration", exact=True).first.click()
+    before = pg.fingerprint("Da")
+    drag_slider(pg, "gc-w-C_s", 0.0)  # the page still draws
+    pg.wait_changed(before, "Da")
 
 
 def test_parameters_and_data_downloads(open_page, tmp_path):
