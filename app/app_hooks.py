@@ -24,6 +24,24 @@ def on_server_loaded(server_context):
     from app.worker import get_pool
 
     get_pool()
+    _warm_page_code()
+
+
+def _warm_page_code():
+    """Import what a page needs and load the compiled plotting helpers now (about 3 s).
+
+    Otherwise the first page to open pays for it, and every page opening beside it
+    waits too: the server builds pages one after the other.
+    """
+    import numpy as np
+
+    import app.views  # noqa: F401  (panel, bokeh, scipy.signal of the Diagnostics tab, ...)
+    from gearcore.plotting import frame
+
+    t = np.linspace(0.0, 0.01, 64)
+    signals = {name: np.sin(2e3 * t) for name in ("Kd", "Da", "Dv", "Kd1", "Ad", "tau")}
+    signals.update(t=t, tooth=np.zeros(t.size, dtype=np.int16), period=np.full(t.size, 4, dtype=np.int8))
+    frame({"signals": signals, "meta": {"T": 1e-3, "T_n": 1e-4}}, "ms")
 
 
 def on_server_unloaded(server_context):

@@ -28,11 +28,13 @@ if server_full():
     pn.pane.Markdown(FULL_MESSAGE, css_classes=["gc-full"]).servable(title="gearcore")
 else:
     dashboard = Dashboard()
-    # Bootstrap: every resource is served by the server itself (no web fonts from elsewhere)
-    pn.template.BootstrapTemplate(
-        title="gearcore: inter-teeth force and acceleration, live",
-        sidebar=[dashboard.side_tabs],
-        main=[dashboard.main],
-        sidebar_width=390,
-        header_background="#1f4e9c",
-    ).servable()
+    # Bootstrap: every resource is served by the server itself (no web fonts from elsewhere).
+    # The document's model index is rebuilt once, not after each of the template's roots.
+    with pn.state.curdoc.models.freeze():
+        pn.template.BootstrapTemplate(
+            title="gearcore: inter-teeth force and acceleration, live",
+            sidebar=[dashboard.side_tabs],
+            main=[dashboard.main],
+            sidebar_width=390,
+            header_background="#1f4e9c",
+        ).servable()

@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import multiprocessing as mp
 import os
 import random
 import socket
@@ -164,6 +165,7 @@ def _import_panel_models():
     import panel  # noqa: F401
     import panel.models  # noqa: F401
     import panel.template  # noqa: F401
+    import panel.models.file_dropper  # noqa: F401  (the uploads, app/uploads.py)
 
 
 def _classes(m):
@@ -200,6 +202,8 @@ class ClientSession(threading.Thread):
             self._run()
         except Exception as exc:  # noqa: BLE001 - every failure is counted
             self.results["errors"].append(f"session {self.index}: {type(exc).__name__}: {exc}")
+        finally:
+            self.results.get("hooks", {}).get("ended", _noop)()
 
     def _run(self):
         from bokeh.client import pull_session
@@ -262,6 +266,7 @@ class ClientSession(threading.Thread):
             return
         self.results["open"].append(opened)
         self.results["opened_at"].append(t_open + opened)
+        self.results.get("hooks", {}).get("opened", _noop)()
         seen, shown = set(), set()
         while time.monotonic() < self.results["stop"][0]:
             name = self.rng.choice(SLIDERS)
@@ -287,6 +292,47 @@ class ClientSession(threading.Thread):
                 shown.add(text)
                 self.results["errors"].append(f"session {self.index}: message: {text[:200]}")
             await asyncio.sleep(self.rng.uniform(0.2, 1.0))
+
+
+def _noop():
+    pass
+
+
+class _SharedStop:
+    """results["stop"] of a client process: [0] reads the main process's stop time."""
+
+    def __init__(self, value):
+        self.value = value
+
+    def __getitem__(self, i):
+        return self.value.value
+
+
+def _client_process(indices, url, starts, stop, opened, ended, queue):
+    """One load-generator process: the sessions `indices`, each in a thread of its own.
+
+    Sessions are spread over several processes so that the generator's own work
+    (every bokeh.client session deserialises the whole page and every update)
+    is not serialised behind one interpreter lock: in a class, each student's
+    browser runs on a machine of its own.
+    """
+    _import_panel_models()
+
+    def bump(counter):
+        def f():
+            with counter.get_lock():
+                counter.value += 1
+        return f
+
+    results = {"errors": [], "open": [], "opened_at": [], "latency": [], "stop": _SharedStop(stop),
+               "hooks": {"opened": bump(opened), "ended": bump(ended)}}
+    threads = [ClientSession(i, url, s, None, results) for i, s in zip(indices, starts)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    cpu = time.process_time()
+    queue.put({k: results[k] for k in ("errors", "open", "opened_at", "latency")} | {"cpu": cpu})
 
 
 # ---------------------------------------------------------------------------
@@ -395,6 +441,8 @@ def main(argv=None):
     ap.add_argument("--server-pid", type=int, help="with --url: the server's pid, for its memory")
     ap.add_argument("--linger", type=float, default=None,
                     help="with --url: seconds the server keeps a closed session (check + lifetime)")
+    ap.add_argument("--client-procs", type=int, default=4,
+                    help="processes the bokeh.client sessions are spread over (default 4)")
     ap.add_argument("--json", help="also write the figures to this file")
     args = ap.parse_args(argv)
 
@@ -421,21 +469,36 @@ def main(argv=None):
         # changes are counted from the moment the last page showed its plots
         results = {"errors": [], "open": [], "opened_at": [], "latency": [], "browser": [],
                    "browser_open": [], "stop": [float("inf")]}
-        start = time.monotonic() + 1.0
         n = args.sessions + (0 if args.no_browser else 1)
-        threads = [ClientSession(i, url, start + args.ramp * i / max(n, 1), None, results)
-                   for i in range(args.sessions)]
+        ctx = mp.get_context("spawn")
+        stop_v, opened_v, ended_v = ctx.Value("d", float("inf")), ctx.Value("i", 0), ctx.Value("i", 0)
+        queue = ctx.Queue()
+        n_procs = max(1, min(args.client_procs, args.sessions))
+        start = time.monotonic() + 1.0 + 3.0 * n_procs / 2  # the processes need to start first
+        starts = [start + args.ramp * i / max(n, 1) for i in range(args.sessions)]
+        procs = [ctx.Process(target=_client_process, daemon=True,
+                             args=(list(range(k, args.sessions, n_procs)), url,
+                                   starts[k::n_procs], stop_v, opened_v, ended_v, queue))
+                 for k in range(n_procs)]
+        threads = []
         if not args.no_browser:
             threads.append(BrowserPage(url, start + args.ramp * (n - 1) / max(n, 1), None, results))
         cpu0 = cpu_seconds(pid) + sum(cpu_seconds(c) for c in children(pid)) if pid else 0.0
+        main0 = cpu_seconds(pid) if pid else 0.0
         peak = (0.0, 0.0)
+        for pr in procs:
+            pr.start()
         for t in threads:
             t.start()
-        while any(t.is_alive() for t in threads):
+
+        def alive():
+            return args.sessions - ended_v.value + sum(t.is_alive() for t in threads)
+
+        while alive() > 0:
             if results["stop"][0] == float("inf"):
-                alive_n = sum(t.is_alive() for t in threads)
-                if len(results["opened_at"]) >= alive_n or time.monotonic() > start + 600:
-                    results["stop"][0] = time.monotonic() + args.seconds
+                opened_n = opened_v.value + len(results["opened_at"])
+                if opened_n >= alive() or time.monotonic() > start + 600:
+                    results["stop"][0] = stop_v.value = time.monotonic() + args.seconds
             stop = results["stop"][0]
             if pid:
                 m = memory(pid)
@@ -446,6 +509,20 @@ def main(argv=None):
                 break
         wall = time.monotonic() - start
         cpu = (cpu_seconds(pid) + sum(cpu_seconds(c) for c in children(pid)) - cpu0) if pid else float("nan")
+        main_cpu = (cpu_seconds(pid) - main0) if pid else float("nan")
+        gen_cpu = 0.0
+        for pr in procs:
+            try:
+                part = queue.get(timeout=30)
+            except Exception:  # noqa: BLE001 - a process that died: counted below
+                break
+            gen_cpu += part.pop("cpu")
+            for k, v in part.items():
+                results[k] += v
+        for pr in procs:
+            pr.join(timeout=10)
+            if pr.exitcode not in (0, None):
+                results["errors"].append(f"load-generator process ended with exit code {pr.exitcode}")
 
         # the server drops closed sessions after check + lifetime; give it that and a margin
         time.sleep(linger + 5.0)
@@ -478,6 +555,9 @@ def main(argv=None):
                    "browser": results["browser_open"][0] if results["browser_open"] else float("nan"),
                    "all_open_after_s": all_open - start if results["opened_at"] else float("nan")},
         "server_cpu_cores": cpu / wall if wall else float("nan"),
+        "server_process_cpu_cores": main_cpu / wall if wall else float("nan"),
+        "generator_cpu_cores": gen_cpu / wall if wall else float("nan"),
+        "generator_processes": n_procs,
         "memory_mb": {"baseline": base[0], "peak": peak[0], "after": after[0],
                       "baseline_with_workers": base[1], "peak_with_workers": peak[1],
                       "after_with_workers": after[1]},
@@ -507,7 +587,10 @@ def main(argv=None):
     print(f"  first plots after opening: p50 {figures['open_s']['p50']:.2f} s, "
           f"max {figures['open_s']['max']:.2f} s (Chromium page {figures['open_s']['browser']:.2f} s); "
           f"all open {figures['open_s']['all_open_after_s']:.1f} s after the start")
-    print(f"  server CPU: {figures['server_cpu_cores']:.2f} cores (server + workers)")
+    print(f"  server CPU: {figures['server_cpu_cores']:.2f} cores (server + workers), of which the "
+          f"server process {figures['server_process_cpu_cores']:.2f}; load generator: "
+          f"{figures['generator_cpu_cores']:.2f} cores in {n_procs} processes (the sessions' own "
+          "work, on this machine, which in a class runs on the students' machines)")
     print(f"  server memory: baseline {base[0]:.0f} MB, peak {peak[0]:.0f} MB, after close "
           f"{after[0]:.0f} MB ({(mem_ratio - 1) * 100:+.1f} %); with workers {base[1]:.0f} / "
           f"{peak[1]:.0f} / {after[1]:.0f} MB"

@@ -26,8 +26,8 @@ import math
 import numpy as np
 from numba import njit
 from bokeh.layouts import column, gridplot
-from bokeh.models import (ColumnDataSource, Div, HoverTool, LabelSet, Legend, LegendItem,
-                          Range1d, RangeTool)
+from bokeh.models import (ColumnDataSource, Div, HoverTool, LabelSet, Legend, LegendItem, Line,
+                          Range1d, RangeTool, Segment, VSpan)
 from bokeh.plotting import figure
 
 __all__ = [
@@ -371,6 +371,16 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
     }
 
 
+def _glyph(fig, source, glyph, **renderer):
+    """Add `glyph` on `source` to `fig`, leaving its selection and muted looks to the browser.
+
+    ``figure.line`` and friends build a non-selection and a muted copy of every glyph
+    as models of their own; with ``"auto"`` the browser derives them.  Fewer models
+    make every page cheaper to build, send and load.
+    """
+    return fig.add_glyph(source, glyph, **renderer)
+
+
 class PanelSet:
     """The five linked panels (and an optional overview strip), built once.
 
@@ -427,19 +437,20 @@ class PanelSet:
             labels = ColumnDataSource({"x": [], "y": [], "text": [], "color": []},
                                       name=f"{name}-labels")
             # renderers with nothing to show are hidden: hidden renderers cost no redraw
-            r_teeth = fig.vspan(x="x", source=self.teeth, line_color="#b8b8b8", line_alpha=0.6,
-                                line_width=1, line_dash="dotted", visible=False)
-            r_periods = fig.vspan(x="x", source=self.periods, line_color="#555555", line_width=2,
-                                  line_dash="dashed", visible=False)
-            r_ref = fig.line("x", name, source=self.refs, color=REF_COLOR, line_width=1,
-                             visible=False)
+            r_teeth = _glyph(fig, self.teeth, VSpan(x="x", line_color="#b8b8b8", line_alpha=0.6,
+                                                    line_width=1, line_dash="dotted"), visible=False)
+            r_periods = _glyph(fig, self.periods, VSpan(x="x", line_color="#555555", line_width=2,
+                                                        line_dash="dashed"), visible=False)
+            r_ref = _glyph(fig, self.refs, Line(x="x", y=name, line_color=REF_COLOR, line_width=1),
+                           visible=False)
             self._toggled.append((r_teeth, "teeth"))
             self._toggled.append((r_periods, "periods"))
             self._toggled.append((r_ref, "ref"))
             # width 1, opaque: wider or translucent lines are much slower to draw in software
-            r_line = fig.line("x", name, source=self.lines, color=LINE_COLOR, line_width=1)
+            r_line = _glyph(fig, self.lines, Line(x="x", y=name, line_color=LINE_COLOR, line_width=1))
             if name in SCALE_BAR_PANELS:
-                fig.segment("x0", "y0", "x1", "y1", source=bars, color="color", line_width=3)
+                _glyph(fig, bars, Segment(x0="x0", y0="y0", x1="x1", y1="y1",
+                                          line_color={"field": "color"}, line_width=3))
                 fig.add_layout(LabelSet(x="x", y="y", text="text", source=labels,
                                         text_color="color", text_font_size="10px", y_offset=-6,
                                         x_offset=2))
@@ -479,8 +490,8 @@ class PanelSet:
             ov.yaxis.axis_label_text_font_size = "11px"
             ov.xaxis.axis_label = X_UNITS["ms"]
             ov.xaxis.axis_label_text_font_size = "11px"
-            ov.line("x", "y", source=self.overview_source, color=LINE_COLOR, line_width=1)
-            ov.vspan(x="x", source=self.periods, line_color="#555555", line_width=2, line_dash="dashed")
+            _glyph(ov, self.overview_source, Line(x="x", y="y", line_color=LINE_COLOR, line_width=1))
+            _glyph(ov, self.periods, VSpan(x="x", line_color="#555555", line_width=2, line_dash="dashed"))
             ov.add_layout(LabelSet(x="x", y="y", text="text", source=self.overview_labels,
                                    text_font_size="10px", text_align="center", text_color="#555555"))
             rt = RangeTool(x_range=self.x_range)
@@ -488,6 +499,10 @@ class PanelSet:
             rt.overlay.fill_alpha = 0.12
             ov.add_tools(rt)
             ov.yaxis.ticker.desired_num_ticks = 2
+            # the merged toolbar of the grid takes these from every row: the same values
+            ov.toolbar.logo = None
+            if interactive:
+                ov.toolbar.active_scroll = None
             self.overview = ov
         # The strip is the grid's last row, always shown (the steady record or the full run).
         # Not hidden: a hidden figure keeps the browser's document from ever reporting itself
