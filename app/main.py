@@ -37,4 +37,9 @@ else:
             main=[dashboard.main],
             sidebar_width=390,
             header_background="#1f4e9c",
+            # The template's default busy spinner is one object shared by every page, kept in
+            # step with Panel's global busy state: each event of any page then redraws it on
+            # all pages, a cost that grows with the square of the pages open.  The page has
+            # its own busy line (Dashboard.busy).
+            busy_indicator=None,
         ).servable()
