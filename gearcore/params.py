@@ -85,6 +85,16 @@ def _plain(value, depth=0):
     return value
 
 
+def _copy_value(value):
+    """A deep copy of a parameter value (numbers and strings are immutable: themselves)."""
+    if type(value) in (int, float, str, bool) or value is None:
+        return value
+    return copy.deepcopy(value)
+
+
+#: Parameter names of each class, in declaration order (filled on first use).
+_NAMES = {}
+
 _REPR = reprlib.Repr()
 _REPR.maxstring = 60
 _REPR.maxother = 60
@@ -103,26 +113,35 @@ class _CheckedNumber:
 
     _integer = False
 
-    def _validate(self, val):
+    def _allowed(self):
+        """The allowed range as it appears in a message, e.g. ``0 <= g <= 0.8``."""
         name = self.name or "value"
         unit = (self.metadata or {}).get("unit", "")
         allowed = _range_text(name, self.bounds, self.inclusive_bounds) if self.bounds else name
         if unit and unit != "-":
             allowed += f" [{unit}]"
+        return allowed
+
+    def _validate(self, val):
+        # the message text is built only when a value is rejected (this runs for every
+        # parameter of every construction)
+        name = self.name or "value"
         if val is None and self.allow_None:
             return
         if isinstance(val, bool) or not isinstance(val, numbers.Real):
             kind = "an integer" if self._integer else "a number"
             raise ValueError(
                 f"Parameter '{name}' must be {kind}, not {_short(val)} "
-                f"({type(val).__name__}); allowed: {allowed}."
+                f"({type(val).__name__}); allowed: {self._allowed()}."
             )
         if self._integer and not isinstance(val, numbers.Integral):
             raise ValueError(
-                f"Parameter '{name}' must be an integer, not {_short(val)}; allowed: {allowed}."
+                f"Parameter '{name}' must be an integer, not {_short(val)}; allowed: "
+                f"{self._allowed()}."
             )
         if not math.isfinite(val):
-            raise ValueError(f"Parameter '{name}' must be finite, not {_short(val)}; allowed: {allowed}.")
+            raise ValueError(f"Parameter '{name}' must be finite, not {_short(val)}; allowed: "
+                             f"{self._allowed()}.")
         if self.bounds is not None:
             lo, hi = self.bounds
             inc_lo, inc_hi = self.inclusive_bounds
@@ -131,7 +150,8 @@ class _CheckedNumber:
             )
             if bad:
                 raise ValueError(
-                    f"Parameter '{name}' = {_short(val)} is out of range; allowed: {allowed}."
+                    f"Parameter '{name}' = {_short(val)} is out of range; allowed: "
+                    f"{self._allowed()}."
                 )
 
 
@@ -285,26 +305,55 @@ class GearboxParams(param.Parameterized):
                      metadata={"unit": ""})
 
     def __init__(self, **values):
-        unknown = [k for k in values if k not in self.names()]
+        values, _ = self._check(values)
+        object.__setattr__(self, "_gc_bulk", True)
+        try:
+            super().__init__(**{k: _copy_value(v) for k, v in values.items()})
+        finally:
+            object.__setattr__(self, "_gc_bulk", False)
+
+    @classmethod
+    def _check(cls, values):
+        """Validate given values: (the values as plain Python, all values with defaults)."""
+        names = cls._names()
+        unknown = [k for k in values if k not in names]
         if unknown:
             raise ValueError(_unknown_message(unknown[0]))
         values = {k: _plain(v) for k, v in values.items()}
+        params = cls.param
         for k, v in values.items():
-            type(self).param[k]._validate(v)
-        merged = {n: copy.deepcopy(type(self).param[n].default) for n in self.names()}
+            params[k]._validate(v)
+        merged = {n: _copy_value(params[n].default) for n in names if n not in values}
         merged.update(values)
         check_conditions(merged)
-        object.__setattr__(self, "_gc_bulk", True)
-        try:
-            super().__init__(**copy.deepcopy(values))
-        finally:
-            object.__setattr__(self, "_gc_bulk", False)
+        return values, merged
+
+    @classmethod
+    def validated(cls, values):
+        """Check a mapping as `from_dict` does and return every value as a plain dict.
+
+        The same checks and messages as the constructor, and the same result as
+        ``from_dict(values).to_dict()``, without building the object (for code
+        that needs only the values, such as each run of a sweep).
+        """
+        if not isinstance(values, dict):
+            raise ValueError(f"Parameters must be a JSON object of name: value, not {type(values).__name__}.")
+        _, merged = cls._check(values)
+        return {n: _copy_value(merged[n]) for n in cls._names()}
 
     # -- names, dicts, files -------------------------------------------------
     @classmethod
     def names(cls):
         """The parameter names, in declaration order."""
-        return [n for n in cls.param if n != "name"]
+        return list(cls._names())
+
+    @classmethod
+    def _names(cls):
+        # the declaration is fixed once the class exists: list the names once per class
+        names = _NAMES.get(cls)
+        if names is None:
+            names = _NAMES[cls] = tuple(n for n in cls.param if n != "name")
+        return names
 
     @classmethod
     def unit(cls, name):
@@ -313,7 +362,7 @@ class GearboxParams(param.Parameterized):
 
     def to_dict(self):
         """All values as a plain, JSON-ready dictionary (a deep copy)."""
-        return {n: copy.deepcopy(getattr(self, n)) for n in self.names()}
+        return {n: _copy_value(getattr(self, n)) for n in self._names()}
 
     @classmethod
     def from_dict(cls, values):
@@ -355,7 +404,8 @@ class GearboxParams(param.Parameterized):
     # -- validated changes ---------------------------------------------------
     def update(self, **changes):
         """Change several values at once; all are checked together before any is set."""
-        unknown = [k for k in changes if k not in self.names()]
+        names = self._names()
+        unknown = [k for k in changes if k not in names]
         if unknown:
             raise ValueError(_unknown_message(unknown[0]))
         changes = {k: _plain(v) for k, v in changes.items()}

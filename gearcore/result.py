@@ -72,6 +72,10 @@ class Result:
             self._params = GearboxParams.from_dict(self._params_dict)
         return self._params
 
+    def param_value(self, name):
+        """The value of parameter `name` in this run (without building `params`)."""
+        return self._params_dict[name]
+
     def params_dict(self):
         """The parameters of this run as a plain dict (a deep copy)."""
         import copy

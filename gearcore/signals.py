@@ -178,7 +178,7 @@ def shaft_angle(result, shaft="pinion"):
     the nominal mesh period T (see the module notes).
     """
     _check_shaft(shaft)
-    z1 = result.params.z1
+    z1 = result.param_value("z1")
     pos = result.tooth.astype(float) + result.tau
     if pos.size == 0:
         return pos
@@ -364,7 +364,7 @@ def measure(result, *, housing=Housing(), tones=DEFAULT_TONES, random_level=0.2,
             raise ValueError(f"Parameter 'tones' holds ({k!r}, {a!r}); allowed: (order > 0, "
                              f"amplitude >= 0) pairs.")
     fs = 1.0 / dt.mean()
-    p = result.params
+    z1, z2 = result.param_value("z1"), result.param_value("z2")
     phi2 = shaft_angle(result, "pinion")
     f1 = (phi2[-1] - phi2[0]) / (t[-1] - t[0]) / (2 * math.pi)
     u = result.meta["u"]
@@ -393,8 +393,8 @@ def measure(result, *, housing=Housing(), tones=DEFAULT_TONES, random_level=0.2,
     return Measurement(
         t=t, fs=fs, x=sync + o + q + n, parts={"sync": sync, "tones": o, "random": q, "noise": n},
         tach=tach, tach_shaft=tach_shaft, pulses=pulse_times(t, tach),
-        shaft_hz={"pinion": f1, "wheel": f1 / u}, f_mesh=f1 * p.z1,
-        teeth={"pinion": p.z1, "wheel": p.z2},
+        shaft_hz={"pinion": f1, "wheel": f1 / u}, f_mesh=f1 * z1,
+        teeth={"pinion": z1, "wheel": z2},
         options={"housing": None if housing is None else vars(housing).copy(), "tones": tones,
                  "random_level": random_level, "snr_db": snr_db, "seed": seed, "signal": signal},
         meta=result.meta,

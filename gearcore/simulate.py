@@ -258,18 +258,17 @@ def simulate(params=None, scenario="steady", *, rtol=DEFAULT_RTOL, max_seconds=D
     wall0 = time.perf_counter()
     if scenario not in SCENARIOS:
         raise ValueError(f"Unknown scenario '{scenario}'; allowed: {', '.join(SCENARIOS)}.")
+    # A plain snapshot of the validated values: later changes to the caller's object do
+    # not reach this run, and no Parameterized is built on the hot path (a dict, as a
+    # sweep passes, is checked without building one; `Result.params` builds it on demand).
     if params is None:
-        params = GearboxParams(**overrides)
+        values = GearboxParams.validated(overrides)
     elif isinstance(params, GearboxParams):
-        if overrides:
-            params = params.copy(**overrides)
+        values = (params.copy(**overrides) if overrides else params).to_dict()
     elif isinstance(params, dict):
-        params = GearboxParams.from_dict({**params, **overrides})
+        values = GearboxParams.validated({**params, **overrides})
     else:
         raise ValueError(f"params must be a GearboxParams or a dict, not {type(params).__name__}.")
-    # A plain snapshot of the validated values: later changes to the caller's object do
-    # not reach this run, and no second Parameterized is built on the hot path.
-    values = params.to_dict()
     p = SimpleNamespace(**values)
     if not (isinstance(rtol, float) and 1e-12 <= rtol <= 1e-2):
         raise ValueError(f"rtol = {rtol!r}; allowed: a float, 1e-12 <= rtol <= 1e-2.")

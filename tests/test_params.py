@@ -395,6 +395,34 @@ def test_params_constructor_copies_faults():
     assert GearboxParams().faults == []  # the class default is not shared
 
 
+@pytest.mark.parametrize("values", [{}, {"e1_um": 5, "seed": np.int64(3)},
+                                    {"faults": [{"kind": "pitting", "tooth": 1, "depth_um": 4.0,
+                                                 "start": 0.1, "end": 0.3}], "A": 2.5}])
+def test_params_validated_is_from_dict_to_dict(values):
+    # the values-only check (a sweep's runs) gives what building the object gives
+    v = GearboxParams.validated(values)
+    assert v == GearboxParams.from_dict(values).to_dict()
+    assert list(v) == GearboxParams.names()
+    assert [type(x) for x in v.values()] == [type(x) for x in GearboxParams.from_dict(values).to_dict().values()]
+
+
+@pytest.mark.parametrize("values", [{"k1": -5.0}, {"z1": 20.5}, {"a_k": 0.5}, {"nope": 1},
+                                    {"faults": [{"kind": "broken", "tooth": 20}]}, [1, 2]])
+def test_params_validated_rejects_as_the_constructor(values):
+    with pytest.raises(ValueError) as a:
+        GearboxParams.from_dict(values)
+    with pytest.raises(ValueError) as b:
+        GearboxParams.validated(values)
+    assert str(a.value) == str(b.value)
+
+
+def test_params_validated_copies_faults():
+    faults = [{"kind": "broken", "tooth": 2}]
+    v = GearboxParams.validated({"faults": faults})
+    faults[0]["tooth"] = 99
+    assert v["faults"] == [{"kind": "broken", "tooth": 2}]
+
+
 # ---------------------------------------------------------------------------
 # Round trips
 # ---------------------------------------------------------------------------
