@@ -146,14 +146,9 @@ def _dense(m, th, h, z, y5, k1, k3, k4, k5, k6, k7):
     return z[m] + th * (r2 + (1.0 - th) * (r3 + th * (r4 + (1.0 - th) * r5)))
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
-def rhs_in_segment(t, z, p, e, f, pits, dz, pom_cap, cmode):
-    """Equations of motion (paper Eq. 2-3; MODEL.md 2) in the integrated variables; writes dz.
-
-    ``pom_cap`` and ``cmode`` as in `forces_in_segment`.
-    """
-    F, F_t, M1, M_h, M2, M_s, M_r, M_tz1, M_tz2, tau, i = forces_in_segment(
-        t, z, p, e, f, pits, pom_cap, cmode)
+@njit(cache=True, error_model="numpy", inline="always")
+def motion(z, p, F, F_t, M1, M_h, M2, M_s, M_r, M_tz1, M_tz2, dz):
+    """Equations of motion (paper Eq. 2-3; MODEL.md 2) for given forces; writes dz."""
     r1 = p[P_R1]
     r2 = p[P_R2]
     w1 = z[4]
@@ -168,6 +163,17 @@ def rhs_in_segment(t, z, p, e, f, pits, dz, pom_cap, cmode):
     dz[5] = (M1 + M_h - r1 * (F + F_t) + M_tz1) / p[P_I1]
     dz[6] = (r2 * (F + F_t) - M2 - M_tz2) / p[P_I2]
     dz[7] = (M2 - M_r) / p[P_IM]
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def rhs_in_segment(t, z, p, e, f, pits, dz, pom_cap, cmode):
+    """Equations of motion (paper Eq. 2-3; MODEL.md 2) in the integrated variables; writes dz.
+
+    ``pom_cap`` and ``cmode`` as in `forces_in_segment`.
+    """
+    F, F_t, M1, M_h, M2, M_s, M_r, M_tz1, M_tz2, tau, i = forces_in_segment(
+        t, z, p, e, f, pits, pom_cap, cmode)
+    motion(z, p, F, F_t, M1, M_h, M2, M_s, M_r, M_tz1, M_tz2, dz)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -436,7 +442,8 @@ def sample_outputs(t_out, Y, p, e, f, pits, out):
     for k in range(t_out.shape[0]):
         z = Y[k]
         F, F_t, M1, M_h, M2, M_s, M_r, M_tz1, M_tz2, tau, i = forces(t_out[k], z, p, e, f, pits)
-        rhs(t_out[k], z, p, e, f, pits, dz)
+        # the accelerations from the same forces (one evaluation of the model per sample)
+        motion(z, p, F, F_t, M1, M_h, M2, M_s, M_r, M_tz1, M_tz2, dz)
         out[k, 0] = F
         out[k, 1] = F_t
         out[k, 2] = M1
