@@ -34,15 +34,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.interpolate import CubicSpline, PchipInterpolator
+from scipy.linalg import solve_banded
 
 from .signals import _check_shaft
 
 __all__ = [
     "Average", "synchronous_average", "average", "regular_signal", "residual_signal",
-    "difference_signal", "order_mask", "mesh_harmonics", "DEFAULT_SHAFT_HARMONICS",
+    "difference_signal", "order_mask", "regular_mask", "difference_mask", "mesh_harmonics",
+    "DEFAULT_SHAFT_HARMONICS", "pchip", "cubic_spline",
 ]
 
 #: Shaft orders 1..3 count as "the shaft frequency and its harmonics" of the
@@ -156,7 +159,7 @@ def synchronous_average(t, x, pulses, revolutions=None, samples_per_rev=None, re
     if not (isinstance(revolutions, (int, np.integer)) and 1 <= revolutions <= available):
         raise ValueError(f"Parameter 'revolutions' = {revolutions!r}; allowed: an integer from 1 to "
                          f"{available} (the complete revolutions recorded).")
-    rev_time = PchipInterpolator(counts, pulses) if counts.size > 2 else (
+    rev_time = (lambda c: pchip(counts, pulses, c)) if counts.size > 2 else (
         lambda c: np.interp(c, counts, pulses))
     if samples_per_rev is None:
         samples_per_rev = int(round((pulses[-1] - pulses[0]) / (counts[-1] - counts[0])
@@ -171,10 +174,127 @@ def synchronous_average(t, x, pulses, revolutions=None, samples_per_rev=None, re
         raise ValueError("The tachometer pulses lie outside the signal's time span.")
     lo = max(int(np.searchsorted(t, times[0])) - 4, 0)
     hi = min(int(np.searchsorted(t, times[-1])) + 4, t.size)
-    spline = CubicSpline(t[lo:hi], x[lo:hi])
-    per_rev = spline(times).reshape(revolutions, M)
+    per_rev = cubic_spline(t[lo:hi], x[lo:hi], times).reshape(revolutions, M)
     angle = 2 * math.pi * np.arange(M) / M
     return angle, per_rev.mean(axis=0), per_rev
+
+
+# ---------------------------------------------------------------------------
+# The two interpolants of the angle-domain resampling
+# ---------------------------------------------------------------------------
+# scipy's CubicSpline and PchipInterpolator, computed with their own formulas (and,
+# for the spline, the same LAPACK tridiagonal solve), so the values are theirs; called
+# once per average, their input checks and object set-up cost several times the
+# arithmetic on these small arrays.
+
+def _hermite_eval(x, y, d, xi):
+    """Piecewise cubic Hermite through (x, y) with slopes d, evaluated at xi.
+
+    The power-basis coefficients of scipy's CubicHermiteSpline on each interval,
+    evaluated as its PPoly does: interval i with x[i] <= xi < x[i+1] (the last
+    one closed, extrapolation from the end intervals) and
+    c3 + c2*s + c1*s^2 + c0*s^3, s = xi - x[i].
+    """
+    dx = np.diff(x)
+    slope = np.diff(y) / dx
+    t = (d[:-1] + d[1:] - 2 * slope) / dx
+    i = np.clip(np.searchsorted(x, xi, side="right") - 1, 0, x.size - 2)
+    s = xi - x[i]
+    c0 = (t / dx)[i]
+    c1 = ((slope - d[:-1]) / dx - t)[i]
+    s2 = s * s
+    return y[:-1][i] + d[:-1][i] * s + c1 * s2 + c0 * (s2 * s)
+
+
+def pchip(x, y, xi):
+    """Monotone piecewise-cubic (PCHIP) interpolation, as scipy's `PchipInterpolator`.
+
+    Parameters
+    ----------
+    x : ndarray
+        Increasing abscissae, at least 3.
+    y : ndarray
+        Values at x.
+    xi : ndarray
+        Where to evaluate.
+
+    Notes
+    -----
+    Slopes by Fritsch and Butland's weighted harmonic mean inside, zero where the
+    secants change sign, and Moler's shape-preserving three-point formula at the
+    ends (scipy's ``_find_derivatives``).
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if x.size < 3:
+        return PchipInterpolator(x, y)(xi)
+    hk = x[1:] - x[:-1]
+    mk = (y[1:] - y[:-1]) / hk
+    smk = np.sign(mk)
+    condition = (smk[1:] != smk[:-1]) | (mk[1:] == 0) | (mk[:-1] == 0)
+    w1 = 2 * hk[1:] + hk[:-1]
+    w2 = hk[1:] + 2 * hk[:-1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        whmean = (w1 / mk[:-1] + w2 / mk[1:]) / (w1 + w2)
+    d = np.zeros_like(y)
+    d[1:-1][~condition] = 1.0 / whmean[~condition]
+    d[0] = _pchip_edge(hk[0], hk[1], mk[0], mk[1])
+    d[-1] = _pchip_edge(hk[-1], hk[-2], mk[-1], mk[-2])
+    return _hermite_eval(x, y, d, np.asarray(xi, dtype=float))
+
+
+def _pchip_edge(h0, h1, m0, m1):
+    # one-sided three-point estimate of the end slope, kept shape-preserving
+    d = ((2 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+    if np.sign(d) != np.sign(m0):
+        return 0.0
+    if np.sign(m0) != np.sign(m1) and abs(d) > 3.0 * abs(m0):
+        return 3.0 * m0
+    return d
+
+
+def cubic_spline(x, y, xi):
+    """Cubic spline with not-a-knot ends through (x, y), at xi: scipy's `CubicSpline`.
+
+    Parameters
+    ----------
+    x : ndarray
+        Increasing abscissae.
+    y : ndarray
+        Values at x.
+    xi : ndarray
+        Where to evaluate.
+
+    Notes
+    -----
+    The slopes solve scipy's tridiagonal system (continuity of the second
+    derivative inside, continuity of the third across the second and the
+    last-but-one knot) with the same LAPACK solver.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    n = x.size
+    if n < 4:
+        return CubicSpline(x, y)(xi)
+    dx = np.diff(x)
+    slope = np.diff(y) / dx
+    A = np.zeros((3, n))
+    b = np.empty(n)
+    A[1, 1:-1] = 2 * (dx[:-1] + dx[1:])
+    A[0, 2:] = dx[:-1]
+    A[-1, :-2] = dx[1:]
+    b[1:-1] = 3 * (dx[1:] * slope[:-1] + dx[:-1] * slope[1:])
+    A[1, 0] = dx[1]
+    A[0, 1] = x[2] - x[0]
+    d = x[2] - x[0]
+    b[0] = ((dx[0] + 2 * d) * dx[1] * slope[0] + dx[0] ** 2 * slope[1]) / d
+    A[1, -1] = dx[-2]
+    A[-1, -2] = x[-1] - x[-3]
+    d = x[-1] - x[-3]
+    b[-1] = (dx[-1] ** 2 * slope[-2] + (2 * d + dx[-1]) * dx[-2] * slope[-1]) / d
+    s = solve_banded((1, 1), A, b.reshape(n, 1), overwrite_ab=True, overwrite_b=True,
+                     check_finite=False).reshape(n)
+    return _hermite_eval(x, y, s, np.asarray(xi, dtype=float))
 
 
 def average(measurement, shaft="pinion", revolutions=None, samples_per_rev=None, signal="x"):
@@ -228,13 +348,34 @@ def order_mask(M, orders):
     return mask
 
 
-def _keep(x, mask):
-    X = np.fft.rfft(x)
+def _keep(x, mask, X=None):
+    """x with only the rfft bins of `mask` kept (X: its rfft, if already known)."""
+    X = np.fft.rfft(x) if X is None else X
     return np.fft.irfft(np.where(mask, X, 0.0), n=x.size)
 
 
 def _regular_orders(M, mesh_order, shaft_harmonics):
     return [0, *range(1, int(shaft_harmonics) + 1), *mesh_harmonics(M, mesh_order)]
+
+
+@lru_cache(maxsize=64)
+def regular_mask(M, mesh_order, shaft_harmonics=DEFAULT_SHAFT_HARMONICS):
+    """rfft bins of the regular signal of M samples (read-only; the same for every average)."""
+    mask = order_mask(M, _regular_orders(M, mesh_order, shaft_harmonics))
+    mask.flags.writeable = False
+    return mask
+
+
+@lru_cache(maxsize=64)
+def difference_mask(M, mesh_order, shaft_harmonics=DEFAULT_SHAFT_HARMONICS, sidebands=1):
+    """rfft bins removed from the difference signal of M samples (read-only)."""
+    orders = _regular_orders(M, mesh_order, shaft_harmonics)
+    for h in mesh_harmonics(M, mesh_order):
+        for s in range(1, int(sidebands) + 1):
+            orders += [h - s, h + s]
+    mask = order_mask(M, orders)
+    mask.flags.writeable = False
+    return mask
 
 
 def regular_signal(x, mesh_order, shaft_harmonics=DEFAULT_SHAFT_HARMONICS):
@@ -250,7 +391,7 @@ def regular_signal(x, mesh_order, shaft_harmonics=DEFAULT_SHAFT_HARMONICS):
         Highest shaft order counted as regular. [-]
     """
     x = np.asarray(x, dtype=float)
-    return _keep(x, order_mask(x.size, _regular_orders(x.size, mesh_order, shaft_harmonics)))
+    return _keep(x, regular_mask(x.size, mesh_order, shaft_harmonics))
 
 
 def residual_signal(x, mesh_order, shaft_harmonics=DEFAULT_SHAFT_HARMONICS):
@@ -267,9 +408,4 @@ def difference_signal(x, mesh_order, shaft_harmonics=DEFAULT_SHAFT_HARMONICS, si
     first-order sidebands), the input of FM4, M6A and M8A.
     """
     x = np.asarray(x, dtype=float)
-    M = x.size
-    orders = _regular_orders(M, mesh_order, shaft_harmonics)
-    for h in mesh_harmonics(M, mesh_order):
-        for s in range(1, int(sidebands) + 1):
-            orders += [h - s, h + s]
-    return x - _keep(x, order_mask(M, orders))
+    return x - _keep(x, difference_mask(x.size, mesh_order, shaft_harmonics, sidebands))

@@ -12,13 +12,13 @@ import math
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import CubicSpline, PchipInterpolator
 
 import gearcore
 from gearcore.signals import measure, shaft_angle
 from gearcore.spectra import order_lines, order_spectrum
-from gearcore.tsa import (average, difference_signal, regular_signal, residual_signal,
-                          synchronous_average)
+from gearcore.tsa import (average, cubic_spline, difference_signal, pchip, regular_signal,
+                          residual_signal, synchronous_average)
 
 
 def _at_angles(avg, theta):
@@ -108,3 +108,18 @@ def test_average_refuses_more_revolutions_than_recorded():
     m = measure(r)
     with pytest.raises(ValueError, match="revolutions"):
         average(m, "pinion", 50)
+
+
+@pytest.mark.parametrize("n", [4, 5, 37, 2000])
+def test_interpolants_are_scipys(n):
+    # the resampling's own spline and PCHIP give scipy's CubicSpline and PchipInterpolator
+    rng = np.random.default_rng(n)
+    x = np.cumsum(rng.uniform(0.5, 1.5, n)) * 1e-4 + 2.0
+    y = rng.standard_normal(n)
+    xi = np.concatenate([[x[0], x[-1], x[n // 2]], np.sort(rng.uniform(x[0], x[-1], 500))])
+    assert_allclose(cubic_spline(x, y, xi), CubicSpline(x, y)(xi), rtol=1e-13, atol=1e-13)
+    c = np.arange(min(n, 12), dtype=float)
+    tp = np.cumsum(rng.uniform(0.05, 0.07, c.size))
+    for yy in (tp, rng.standard_normal(c.size)):  # monotone, and with sign changes
+        ci = np.concatenate([c, rng.uniform(c[0], c[-1], 300)])
+        assert_allclose(pchip(c, yy, ci), PchipInterpolator(c, yy)(ci), rtol=1e-13, atol=1e-13)
