@@ -64,9 +64,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .spectra import order_spectrum
-from .tsa import (DEFAULT_SHAFT_HARMONICS, difference_signal, mesh_harmonics, order_mask,
-                  residual_signal)
+from .spectra import order_amplitudes, order_spectrum
+from .tsa import (DEFAULT_SHAFT_HARMONICS, _keep, difference_mask, mesh_harmonics,
+                  regular_mask, residual_signal)
 
 __all__ = [
     "INDICATORS", "rms", "crest_factor", "kurtosis", "fm0", "fm4", "m6a", "m8a", "na4", "nb4",
@@ -155,6 +155,10 @@ def fm0(x, mesh_order):
     """
     x = np.asarray(x, dtype=float)
     _, A = order_spectrum(x)
+    return _fm0(x, A, mesh_order)
+
+
+def _fm0(x, A, mesh_order):
     s = float(A[mesh_harmonics(x.size, mesh_order)].sum())
     return float(np.ptp(x) / s) if s > 0 else math.nan
 
@@ -239,6 +243,10 @@ def sideband_level(x, mesh_order):
     """Sideband level factor: first-order sidebands of the mesh fundamental over std(x). [-]"""
     x = np.asarray(x, dtype=float)
     _, A = order_spectrum(x)
+    return _sideband_level(x, A, mesh_order)
+
+
+def _sideband_level(x, A, mesh_order):
     s = float(np.std(x))
     if s == 0 or mesh_order + 1 >= A.size:
         return math.nan
@@ -265,22 +273,26 @@ def condition_indicators(x, mesh_order, shaft_harmonics=DEFAULT_SHAFT_HARMONICS,
         Indicator name -> value.
     """
     x = np.asarray(x, dtype=float)
-    d = difference_signal(x, mesh_order, shaft_harmonics)
-    r = residual_signal(x, mesh_order, shaft_harmonics)
+    M = x.size
+    # one spectrum of the average serves the derived signals, FM0 and the sidebands
+    X = np.fft.rfft(x)
+    d = x - _keep(x, difference_mask(M, mesh_order, shaft_harmonics), X)
+    r = x - _keep(x, regular_mask(M, mesh_order, shaft_harmonics), X)
+    A = order_amplitudes(X, M)
     hist_r = [residual_signal(np.asarray(h, dtype=float), mesh_order, shaft_harmonics)
               for h in history]
     return {
         "rms": rms(x),
         "crest_factor": crest_factor(x),
         "kurtosis": kurtosis(x),
-        "fm0": fm0(x, mesh_order),
+        "fm0": _fm0(x, A, mesh_order),
         "fm4": fm4(d),
         "m6a": m6a(d),
         "m8a": m8a(d),
         "na4": na4(r, hist_r),
         "nb4": nb4(x, mesh_order, history),
         "energy_ratio": energy_ratio(x, d),
-        "sideband_level": sideband_level(x, mesh_order),
+        "sideband_level": _sideband_level(x, A, mesh_order),
     }
 
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import get_window
 
-__all__ = ["Line", "amplitude_spectrum", "order_spectrum", "mesh_lines", "order_lines",
+__all__ = ["Line", "amplitude_spectrum", "order_spectrum", "order_amplitudes", "mesh_lines", "order_lines",
            "line_amplitudes", "SHAFT_CODE"]
 
 #: One-letter code of each shaft in line labels.
@@ -88,9 +88,14 @@ def order_spectrum(x):
     """
     x = np.asarray(x, dtype=float)
     M = x.size
-    A = np.abs(np.fft.rfft(x)) / M
+    return np.arange(M // 2 + 1, dtype=float), order_amplitudes(np.fft.rfft(x), M)
+
+
+def order_amplitudes(X, M):
+    """Amplitude per order from ``X = numpy.fft.rfft(x)`` of M samples (see `order_spectrum`)."""
+    A = np.abs(X) / M
     A[1:(M + 1) // 2] *= 2
-    return np.arange(M // 2 + 1, dtype=float), A
+    return A
 
 
 def mesh_lines(f_mesh, shaft_hz, f_max, sidebands=2, shaft_orders=3):
