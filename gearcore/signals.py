@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 from scipy import signal as _sig
@@ -125,10 +126,19 @@ def housing_response(x, fs, f_h=4000.0, zeta=0.05, gain=1.0):
     x = np.asarray(x, dtype=float)
     if not (0 < f_h < fs / 2):
         raise ValueError(f"Parameter 'f_h' = {f_h!r} Hz; allowed: 0 < f_h < fs/2 = {fs / 2:g} Hz.")
-    b, a = housing_filter(fs, f_h, zeta)
-    zi = _sig.lfilter_zi(b, a) * (x[0] if x.size else 0.0)
-    y, _ = _sig.lfilter(b, a, x, zi=zi)
+    b, a, zi = _housing_coefficients(fs, f_h, zeta)
+    y, _ = _sig.lfilter(b, a, x, zi=zi * (x[0] if x.size else 0.0))
     return gain * y
+
+
+@lru_cache(maxsize=64)
+def _housing_coefficients(fs, f_h, zeta):
+    # (b, a) and the unit-step initial state: the same for every run at one speed
+    b, a = housing_filter(fs, f_h, zeta)
+    zi = _sig.lfilter_zi(b, a)
+    for v in (b, a, zi):
+        v.flags.writeable = False
+    return b, a, zi
 
 
 def housing_filter(fs, f_h, zeta):
@@ -182,11 +192,25 @@ def shaft_angle(result, shaft="pinion"):
     pos = result.tooth.astype(float) + result.tau
     if pos.size == 0:
         return pos
-    step = np.mod(np.diff(pos) + z1 / 2, z1) - z1 / 2
+    step = _mod_near(np.diff(pos) + z1 / 2, z1) - z1 / 2
     pom = np.concatenate([[pos[0]], pos[0] + np.cumsum(step)])
     pom += z1 * round((result.t[0] / result.meta["T"] - pos[0]) / z1)
     phi2 = 2 * math.pi * pom / z1
     return phi2 if shaft == "pinion" else phi2 / result.meta["u"]
+
+
+def _mod_near(v, m):
+    """``numpy.mod(v, m)`` for m > 0, cheaply where -m < v < 2m (the unwrap's case).
+
+    There the remainder is v, v + m or v - m, the same floating-point result as
+    numpy's fmod-based one (v - m is exact for m <= v < 2m; a zero may differ in
+    sign only); other values go through numpy.mod.
+    """
+    out = np.where(v < 0.0, v + m, np.where(v >= m, v - m, v))
+    far = (v <= -m) | (v >= 2 * m)
+    if far.any():
+        out[far] = np.mod(v[far], m)
+    return out
 
 
 def tachometer(t, angle, edge_deg=None, width_deg=30.0, high=5.0):
