@@ -120,12 +120,17 @@ class Result:
     def summary(self):
         """Per period present: min, max and rms of Kd, Da, Dv, Kd1, Ad (NaN skipped)."""
         out = {}
-        for per in sorted(int(v) for v in np.unique(self.period)):
-            mask = self.period == per
+        period = self.period
+        periods = sorted(int(v) for v in np.unique(period))
+        for per in periods:
+            # one period (a steady run): every sample, no mask to apply
+            mask = None if len(periods) == 1 else period == per
             stats = {}
             for name in SUMMARY_SIGNALS:
-                v = self._signals[name][mask]
-                v = v[np.isfinite(v)]
+                v = self._signals[name] if mask is None else self._signals[name][mask]
+                finite = np.isfinite(v)
+                if not finite.all():
+                    v = v[finite]
                 if v.size:
                     stats[name] = {"min": float(v.min()), "max": float(v.max()),
                                    "rms": float(np.sqrt(np.mean(v * v)))}
