@@ -6,7 +6,8 @@ Four back-ends in one run, each started and warmed once before timing (worker
 start-up, imports and loading the compiled kernel are not counted):
 
 - local process pool (forkserver) with 1 and with 2 workers;
-- Dask LocalCluster (processes, one thread each) with 1 and with 2 workers.
+- Dask LocalCluster (processes, one thread each, as ``sweep(dask="local")``
+  starts it: `gearcore.sweep.local_cluster`) with 1 and with 2 workers.
 
 Each timed sweep runs `--runs` distinct steady points of the default gearbox
 (e1_um varied), twice: with the sweep's default metrics and indicators, and
@@ -32,7 +33,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 import gearcore
-from gearcore.sweep import _warm, default_start_method, sweep
+from gearcore.sweep import _warm, default_start_method, local_cluster, sweep
 
 
 def _grid(n, offset):
@@ -86,13 +87,12 @@ def main(argv=None):
                                          chunk_size=max(1, args.runs // (8 * workers)))
                 results[f"pool_{workers}_{'ind' if ind else 'metrics'}"] = {"median": med, "all": rates}
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client
     except ImportError:
         print("distributed not installed: pip install 'gearcore[sweep]'", file=sys.stderr)
     else:
         for workers in (1, 2):
-            with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                              dashboard_address=":0") as cluster, Client(cluster) as client:
+            with local_cluster(workers) as cluster, Client(cluster) as client:
                 sweep(_grid(4 * workers, 0.0), dask=client, progress=False)
                 for ind in (True, False):
                     med, rates = _time_sweep(args.runs, args.repeats, ind, dask=client,

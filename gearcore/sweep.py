@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["sweep", "run_points", "expand", "evaluate", "metric_columns", "default_start_method",
+           "local_cluster",
            "SWEEP_SIGNAL_DEFAULTS", "resonance_points", "fig5_points", "resonance_curve",
            "read_table"]
 
@@ -305,8 +306,21 @@ class _Progress:
             self.stream.flush()
 
 
-def _chunks(todo, size):
-    return [todo[i:i + size] for i in range(0, len(todo), size)]
+def _chunks(todo, size, workers=1):
+    """Consecutive tasks of at most `size` points; the last ones smaller, so workers end together.
+
+    With two or more workers, tasks keep `size` points while there is plenty of
+    work left; once less than two tasks' worth per worker remains, each takes
+    half a worker's share of what is left (at least one point), so that no
+    worker waits long for another's last task.
+    """
+    out, i, n = [], 0, len(todo)
+    share = 2 * int(workers)
+    while i < n:
+        k = size if share <= 2 else max(1, min(size, math.ceil((n - i) / share)))
+        out.append(todo[i:i + k])
+        i += k
+    return out
 
 
 def _run_local(chunks, common, workers, start_method, executor, on_done):
@@ -337,9 +351,40 @@ def _drain(futures, on_done):
             on_done(f.result())
 
 
+def local_cluster(workers=1):
+    """A Dask LocalCluster set up for sweeps: `workers` processes of one thread each.
+
+    As ``sweep(dask="local")`` starts it.  Unlike Dask's default, the worker
+    processes start without ``MALLOC_TRIM_THRESHOLD_=65536``: with it glibc
+    hands every freed block above 64 kB back to the system, and a steady run
+    (some 3 MB of arrays) then takes about 700 page faults and is about a third
+    slower.  A sweep's worker holds a few megabytes at most, so nothing is lost
+    by keeping them.  A threshold already in this process's environment is
+    kept (an earlier default LocalCluster of this process leaves Dask's there).
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes. [-]
+
+    Returns
+    -------
+    distributed.LocalCluster
+    """
+    try:
+        import dask.config
+        from distributed import LocalCluster
+    except ImportError:  # pragma: no cover - depends on the installation
+        raise ValueError("Parameter 'dask' needs the 'sweep' extra: pip install 'gearcore[sweep]'.") \
+            from None
+    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+        return LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
+                            dashboard_address=":0")
+
+
 def _run_dask(chunks, common, dask, workers, on_done):
     try:
-        from distributed import Client, LocalCluster, as_completed
+        from distributed import Client, as_completed
     except ImportError:  # pragma: no cover - depends on the installation
         raise ValueError("Parameter 'dask' needs the 'sweep' extra: pip install 'gearcore[sweep]'.") \
             from None
@@ -347,8 +392,7 @@ def _run_dask(chunks, common, dask, workers, on_done):
     if isinstance(dask, Client):
         client = dask
     elif dask == "local":
-        own_cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0")
+        own_cluster = local_cluster(workers or 1)
         client = own_client = Client(own_cluster)
     elif isinstance(dask, str):
         client = own_client = Client(dask)
@@ -394,7 +438,7 @@ def run_points(todo, common, *, workers=None, dask=None, start_method=None, exec
             on_done(rows)
         bar.update(len(rows))
 
-    chunks = _chunks(todo, int(chunk_size))
+    chunks = _chunks(todo, int(chunk_size), workers)
     if not chunks:
         return
     if dask is not None:
@@ -564,7 +608,8 @@ def sweep(grid=None, *, points=None, base=None, seeds=1, seed0=0, scenario="stea
     executor : concurrent.futures.Executor, optional
         A pool to reuse instead of starting one (its workers must import gearcore).
     chunk_size : int, optional
-        Runs per task (default: enough for four tasks per worker, at most 32).
+        Runs per task at most (default: enough for four tasks per worker, at most
+        32); the last tasks are smaller so that the workers finish together.
     progress : bool or callable
         True: a progress bar on stderr; a callable gets (done, total).
     max_seconds : float

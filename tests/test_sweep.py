@@ -7,6 +7,7 @@ in this process.
 
 import io
 import math
+import os
 
 import numpy as np
 import pytest
@@ -14,7 +15,8 @@ from numpy.testing import assert_allclose
 
 import gearcore
 from gearcore.cli import main
-from gearcore.sweep import expand, fig5_points, read_table, resonance_points, sweep
+from gearcore.sweep import (_chunks, expand, fig5_points, local_cluster, read_table,
+                            resonance_points, sweep)
 
 GRID = {"e1_um": [5.0, 15.0], "C_s": [0.0, 50.0]}
 
@@ -136,6 +138,27 @@ def test_dask_gives_the_same_table_as_the_local_pool(dask_client, serial):
     on_dask = sweep(GRID, seeds=2, dask=dask_client.scheduler.address, progress=False)
     same_table(pool, serial)
     same_table(on_dask, pool)
+
+
+def test_local_cluster_workers_keep_freed_memory(monkeypatch):
+    # without Dask's MALLOC_TRIM_THRESHOLD_ a run's arrays are not faulted in afresh each time
+    distributed = pytest.importorskip("distributed")
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    with local_cluster(1) as cluster, distributed.Client(cluster) as client:
+        seen = client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
+    assert list(seen.values()) == [None]
+
+
+def test_tasks_cover_the_points_in_order_and_shrink_at_the_end():
+    todo = list(range(200))
+    for size, workers in ((12, 2), (25, 1), (1, 2), (32, 4)):
+        chunks = _chunks(todo, size, workers)
+        assert [i for c in chunks for i in c] == todo
+        assert max(len(c) for c in chunks) <= size
+        if workers > 1:
+            assert len(chunks[-1]) == 1  # the last tasks are single points
+        else:
+            assert all(len(c) == size for c in chunks[:-1])
 
 
 def test_cli_sweep_on_dask_local(tmp_path):
