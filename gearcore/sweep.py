@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["sweep", "run_points", "expand", "evaluate", "metric_columns", "default_start_method",
-           "local_cluster",
+           "local_cluster", "LOCAL_CLUSTER_CONFIG",
            "SWEEP_SIGNAL_DEFAULTS", "resonance_points", "fig5_points", "resonance_curve",
            "read_table"]
 
@@ -351,16 +351,33 @@ def _drain(futures, on_done):
             on_done(f.result())
 
 
+#: Dask settings of the LocalCluster a sweep starts (see `local_cluster`).
+LOCAL_CLUSTER_CONFIG = {
+    # glibc keeps freed memory (Dask's default hands back every block above 64 kB)
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    # no stack sampling of the running task every 10 ms
+    "distributed.worker.profile.enabled": False,
+    # fewer wake-ups of every event loop: the blocked-loop check and the system monitor
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+}
+
+
 def local_cluster(workers=1):
     """A Dask LocalCluster set up for sweeps: `workers` processes of one thread each.
 
-    As ``sweep(dask="local")`` starts it.  Unlike Dask's default, the worker
-    processes start without ``MALLOC_TRIM_THRESHOLD_=65536``: with it glibc
-    hands every freed block above 64 kB back to the system, and a steady run
-    (some 3 MB of arrays) then takes about 700 page faults and is about a third
-    slower.  A sweep's worker holds a few megabytes at most, so nothing is lost
-    by keeping them.  A threshold already in this process's environment is
-    kept (an earlier default LocalCluster of this process leaves Dask's there).
+    As ``sweep(dask="local")`` starts it, with `LOCAL_CLUSTER_CONFIG`:
+
+    - The worker processes start without Dask's ``MALLOC_TRIM_THRESHOLD_=65536``.
+      With it glibc hands every freed block above 64 kB back to the system, and
+      a steady run (some 3 MB of arrays) takes about 700 page faults and is
+      about a third slower.  A sweep's worker holds a few megabytes at most.  A
+      threshold already in this process's environment is kept (an earlier
+      default LocalCluster of this process leaves Dask's there).
+    - No task profiling, and the event loops' tick and system monitor at 1 s
+      and 5 s instead of 20 ms and 0.5 s: an idle two-worker cluster then takes
+      about 3 % of a core instead of 12 %, which the workers get back when
+      they share the machine with the process that drives the sweep.
 
     Parameters
     ----------
@@ -377,7 +394,7 @@ def local_cluster(workers=1):
     except ImportError:  # pragma: no cover - depends on the installation
         raise ValueError("Parameter 'dask' needs the 'sweep' extra: pip install 'gearcore[sweep]'.") \
             from None
-    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
         return LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
                             dashboard_address=":0")
 
@@ -402,8 +419,9 @@ def _run_dask(chunks, common, dask, workers, on_done):
     try:
         futures = [client.submit(_run_chunk, c, common, pure=False) for c in chunks]
         try:
-            for fut in as_completed(futures):
-                on_done(fut.result())
+            # results are gathered in batches as they finish, not one round trip each
+            for _, rows in as_completed(futures, with_results=True):
+                on_done(rows)
         except BaseException:
             client.cancel(futures)
             raise

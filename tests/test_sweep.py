@@ -145,8 +145,15 @@ def test_local_cluster_workers_keep_freed_memory(monkeypatch):
     distributed = pytest.importorskip("distributed")
     monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
     with local_cluster(1) as cluster, distributed.Client(cluster) as client:
-        seen = client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
-    assert list(seen.values()) == [None]
+        seen = client.run(lambda: (os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+                                   dask_config("distributed.worker.profile.enabled")))
+    assert list(seen.values()) == [(None, False)]
+
+
+def dask_config(key):
+    import dask.config
+
+    return dask.config.get(key)
 
 
 def test_tasks_cover_the_points_in_order_and_shrink_at_the_end():
