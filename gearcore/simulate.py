@@ -2,6 +2,7 @@
 
 import math
 import time
+from functools import lru_cache
 from types import SimpleNamespace
 
 import numpy as np
@@ -14,8 +15,9 @@ from .params import GearboxParams
 from .result import Result
 from .scenarios import MODE_FULL, MODE_STEADY, SCENARIOS, period_of, sample_times
 
-__all__ = ["simulate", "SimulationError", "SimulationCancelled", "derived", "pack", "initial_state",
-           "run_kernel", "kernel_outputs", "tolerances", "max_step", "breakpoints", "DEFAULT_RTOL"]
+__all__ = ["simulate", "SimulationError", "SimulationCancelled", "derived", "DERIVED_FROM", "pack",
+           "initial_state", "run_kernel", "kernel_outputs", "tolerances", "max_step", "breakpoints",
+           "DEFAULT_RTOL"]
 
 #: Default relative tolerance of the integrator.
 DEFAULT_RTOL = 1e-6
@@ -59,8 +61,27 @@ _STATUS_REASON = {
 }
 
 
+#: The parameters `derived` depends on: geometry, inertias, stiffnesses, motor and load.
+DERIVED_FROM = ("z1", "z2", "module_mm", "pressure_angle_deg", "I_s", "I_1p", "I_2p", "I_m",
+                "k1", "k2", "C", "g", "a_k", "b_k", "c_k", "n_sync_rpm", "n_rated_rpm",
+                "M_rated", "breakdown_ratio", "load_factor")
+
+
 def derived(p):
-    """Quantities derived from the parameters (MODEL.md 3, 9, 10, 12) as a dict, SI."""
+    """Quantities derived from the parameters (MODEL.md 3, 9, 10, 12) as a dict, SI.
+
+    Computed once per set of the `DERIVED_FROM` values (the runs of a sweep over
+    errors, faults, damping or seeds share them); the dict returned is the
+    caller's own.
+    """
+    d = _derived(tuple(getattr(p, name) for name in DERIVED_FROM))
+    return {**d, "natural_frequencies_hz": list(d["natural_frequencies_hz"])}
+
+
+@lru_cache(maxsize=256)
+def _derived(key):
+    # from the DERIVED_FROM values alone: reading any other parameter fails here at once
+    p = SimpleNamespace(**dict(zip(DERIVED_FROM, key)))
     r1, r2, u, p_b = geometry(p)
     M_rN = p.load_factor * u * p.M_rated
     md = modes(p)
