@@ -374,7 +374,8 @@ def measure(result, *, housing=Housing(), tones=DEFAULT_TONES, random_level=0.2,
     if t.size < 16:
         raise ValueError(f"The result has {t.size} samples; allowed: at least 16.")
     dt = np.diff(t)
-    if np.ptp(dt) > 1e-6 * dt.mean():
+    dt_mean = dt.mean()
+    if np.ptp(dt) > 1e-6 * dt_mean:
         raise ValueError("The result's samples are not uniform in time; select one operating "
                          "period (Result.select(period=4)) or use the steady scenario.")
     if not (isinstance(random_level, (int, float)) and math.isfinite(random_level)
@@ -387,7 +388,7 @@ def measure(result, *, housing=Housing(), tones=DEFAULT_TONES, random_level=0.2,
         if not (k > 0 and a >= 0 and math.isfinite(k) and math.isfinite(a)):
             raise ValueError(f"Parameter 'tones' holds ({k!r}, {a!r}); allowed: (order > 0, "
                              f"amplitude >= 0) pairs.")
-    fs = 1.0 / dt.mean()
+    fs = 1.0 / dt_mean
     z1, z2 = result.param_value("z1"), result.param_value("z2")
     phi2 = shaft_angle(result, "pinion")
     f1 = (phi2[-1] - phi2[0]) / (t[-1] - t[0]) / (2 * math.pi)
@@ -401,17 +402,25 @@ def measure(result, *, housing=Housing(), tones=DEFAULT_TONES, random_level=0.2,
     ss_tones, ss_random, ss_noise = np.random.SeedSequence(seed).spawn(3)
     phases = np.random.default_rng(ss_tones).uniform(0, 2 * math.pi, len(tones))
     o = np.zeros_like(t)
+    tt = t - t[0]
     for (k, a), ph in zip(tones, phases):
-        o += a * rms_s * np.cos(2 * math.pi * k * f1 * (t - t[0]) + ph)
-    q = np.zeros_like(t)
+        # a*rms_s * cos(2*pi*k*f1*(t - t0) + ph), evaluated in place
+        arg = np.multiply(2 * math.pi * k * f1, tt)
+        arg += ph
+        np.cos(arg, out=arg)
+        arg *= a * rms_s
+        o += arg
     if random_level > 0:
         w = np.random.default_rng(ss_random).standard_normal(t.size)
         if housing is not None:
             w = housing_response(w, fs, housing.f_h, housing.zeta, 1.0)
         q = random_level * rms_s * w / np.sqrt(np.mean(w * w))
-    n = np.zeros_like(t)
+    else:
+        q = np.zeros_like(t)
     if snr_db is not None:
         n = rms_s * 10 ** (-snr_db / 20) * np.random.default_rng(ss_noise).standard_normal(t.size)
+    else:
+        n = np.zeros_like(t)
     angle = phi2 if tach_shaft == "pinion" else phi2 / u
     tach = tachometer(t, angle)
     return Measurement(
