@@ -38,7 +38,7 @@ from functools import lru_cache
 
 import numpy as np
 from scipy.interpolate import CubicSpline, PchipInterpolator
-from scipy.linalg import solve_banded
+from scipy.linalg.lapack import dgtsv
 
 from .signals import _check_shaft
 
@@ -269,7 +269,7 @@ def cubic_spline(x, y, xi):
     -----
     The slopes solve scipy's tridiagonal system (continuity of the second
     derivative inside, continuity of the third across the second and the
-    last-but-one knot) with the same LAPACK solver.
+    last-but-one knot) with the same LAPACK solver (gtsv).
     """
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -278,23 +278,28 @@ def cubic_spline(x, y, xi):
         return CubicSpline(x, y)(xi)
     dx = np.diff(x)
     slope = np.diff(y) / dx
-    A = np.zeros((3, n))
+    # the tridiagonal system: sub-diagonal dl, diagonal dd, super-diagonal du
+    dl = np.empty(n - 1)
+    dd = np.empty(n)
+    du = np.empty(n - 1)
     b = np.empty(n)
-    A[1, 1:-1] = 2 * (dx[:-1] + dx[1:])
-    A[0, 2:] = dx[:-1]
-    A[-1, :-2] = dx[1:]
+    dd[1:-1] = 2 * (dx[:-1] + dx[1:])
+    du[1:] = dx[:-1]
+    dl[:-1] = dx[1:]
     b[1:-1] = 3 * (dx[1:] * slope[:-1] + dx[:-1] * slope[1:])
-    A[1, 0] = dx[1]
-    A[0, 1] = x[2] - x[0]
+    dd[0] = dx[1]
+    du[0] = x[2] - x[0]
     d = x[2] - x[0]
     b[0] = ((dx[0] + 2 * d) * dx[1] * slope[0] + dx[0] ** 2 * slope[1]) / d
-    A[1, -1] = dx[-2]
-    A[-1, -2] = x[-1] - x[-3]
+    dd[-1] = dx[-2]
+    dl[-1] = x[-1] - x[-3]
     d = x[-1] - x[-3]
     b[-1] = (dx[-1] ** 2 * slope[-2] + (2 * d + dx[-1]) * dx[-2] * slope[-1]) / d
-    s = solve_banded((1, 1), A, b.reshape(n, 1), overwrite_ab=True, overwrite_b=True,
-                     check_finite=False).reshape(n)
-    return _hermite_eval(x, y, s, np.asarray(xi, dtype=float))
+    # LAPACK's gtsv, which solve_banded calls for one band each side
+    *_, s, info = dgtsv(dl, dd, du, b.reshape(n, 1), 1, 1, 1, 1)
+    if info > 0:
+        raise np.linalg.LinAlgError("singular matrix")
+    return _hermite_eval(x, y, s.reshape(n), np.asarray(xi, dtype=float))
 
 
 def average(measurement, shaft="pinion", revolutions=None, samples_per_rev=None, signal="x"):
