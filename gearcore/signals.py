@@ -247,7 +247,9 @@ def tachometer(t, angle, edge_deg=None, width_deg=30.0, high=5.0):
         raise ValueError(f"Parameter 'width_deg' = {width_deg!r}; allowed: edge_deg < width_deg < "
                          f"360 - edge_deg (edge_deg = {edge_deg:.4g}).")
     # angle measured from half an edge before the revolution mark
-    a = np.mod(angle + e / 2, 2 * math.pi)
+    a = angle + e / 2
+    # numpy.mod, or for a non-negative angle (as recorded runs have) the same from fmod alone
+    a = np.fmod(a, 2 * math.pi) if a.size and a.min() >= 0 else np.mod(a, 2 * math.pi)
     rise = np.clip(a / e, 0.0, 1.0)
     fall = np.clip((w + e - a) / e, 0.0, 1.0)
     return high * np.minimum(rise, fall)
