@@ -237,7 +237,8 @@ def run_kernel(P, e, f, pits, z0, t_out, *, rtol, brk=None, atol, h_max, max_ste
 
 def kernel_outputs(P, e, f, pits, t_out, Y):
     """Columns (F, F_t, M1, M_h, M2, dw2/dt, dw3/dt, tau, tooth) at each sample."""
-    out = np.empty((t_out.size, 9))
+    # column-major: each output (a signal of the Result) contiguous
+    out = np.empty((9, t_out.size)).T
     K.sample_outputs(t_out, Y, P, e, f, pits, out)
     return out
 
