@@ -99,15 +99,24 @@ def _centred(v):
 
 def _moment_ratio(v, order):
     """N^(k-1) sum c^(2k) / (sum c^2)^k for order 2k: the standardised moment."""
+    return _moment_ratios(v, (order,))[0]
+
+
+def _moment_ratios(v, orders):
+    """`_moment_ratio` of one signal for several even orders (ascending), sharing c^2."""
     c = _centred(v)
     c2 = c * c
     m2 = np.mean(c2)
     if m2 == 0:
-        return math.nan
-    ck = c2 * c2 if order >= 4 else c2
-    for _ in range(order // 2 - 2):
-        ck = ck * c2
-    return float(np.mean(ck) / m2 ** (order // 2))
+        return [math.nan] * len(orders)
+    out = []
+    ck, k = c2, 2
+    for order in orders:
+        while k < order:
+            ck = ck * c2
+            k += 2
+        out.append(float(np.mean(ck) / m2 ** (order // 2)))
+    return out
 
 
 def rms(x):
@@ -281,14 +290,15 @@ def condition_indicators(x, mesh_order, shaft_harmonics=DEFAULT_SHAFT_HARMONICS,
     A = order_amplitudes(X, M)
     hist_r = [residual_signal(np.asarray(h, dtype=float), mesh_order, shaft_harmonics)
               for h in history]
+    d4, d6, d8 = _moment_ratios(d, (4, 6, 8))  # FM4, M6A, M8A
     return {
         "rms": rms(x),
         "crest_factor": crest_factor(x),
         "kurtosis": kurtosis(x),
         "fm0": _fm0(x, A, mesh_order),
-        "fm4": fm4(d),
-        "m6a": m6a(d),
-        "m8a": m8a(d),
+        "fm4": d4,
+        "m6a": d6,
+        "m8a": d8,
         "na4": na4(r, hist_r),
         "nb4": nb4(x, mesh_order, history),
         "energy_ratio": energy_ratio(x, d),
