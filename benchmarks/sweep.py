@@ -99,6 +99,8 @@ def main(argv=None):
                                              chunk_size=max(1, args.runs // (8 * workers)))
                     results[f"dask_{workers}_{'ind' if ind else 'metrics'}"] = {"median": med,
                                                                                 "all": rates}
+    # what else ran meanwhile shows in the load average at the end (ours adds up to 2)
+    results["load_average_at_end"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     for backend in ("pool", "dask"):
         for kind in ("ind", "metrics"):
             one, two = results.get(f"{backend}_1_{kind}"), results.get(f"{backend}_2_{kind}")
@@ -109,7 +111,9 @@ def main(argv=None):
         return 0
     print(f"{cores} usable cores, start method {results['start_method']}, {args.runs} steady runs "
           f"per sweep, median of {args.repeats}")
-    print(f"load average at start {results['load_average_at_start']}; in-process solve alone: "
+    load = [("?" if v is None else f"{v:.2f}")
+            for v in (results["load_average_at_start"], results["load_average_at_end"])]
+    print(f"load average at start {load[0]}, at end {load[1]}; in-process solve alone: "
           f"{results['in_process_solves_per_s']:.1f} runs/s")
     print(f"{'back-end':<22}{'what':<22}{'1 worker':>12}{'2 workers':>12}{'efficiency':>12}")
     for backend, label in (("pool", "local pool"), ("dask", "Dask LocalCluster")):
