@@ -6,7 +6,8 @@ Four back-ends in one run, each started and warmed once before timing (worker
 start-up, imports and loading the compiled kernel are not counted):
 
 - local process pool (forkserver) with 1 and with 2 workers;
-- Dask LocalCluster (processes, one thread each) with 1 and with 2 workers.
+- Dask LocalCluster (processes, one thread each, as ``sweep(dask="local")``
+  starts it: `gearcore.sweep.local_cluster`) with 1 and with 2 workers.
 
 Each timed sweep runs `--runs` distinct steady points of the default gearbox
 (e1_um varied), twice: with the sweep's default metrics and indicators, and
@@ -32,7 +33,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 import gearcore
-from gearcore.sweep import _warm, default_start_method, sweep
+from gearcore.sweep import _warm, default_start_method, local_cluster, sweep
 
 
 def _grid(n, offset):
@@ -86,19 +87,20 @@ def main(argv=None):
                                          chunk_size=max(1, args.runs // (8 * workers)))
                 results[f"pool_{workers}_{'ind' if ind else 'metrics'}"] = {"median": med, "all": rates}
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client
     except ImportError:
         print("distributed not installed: pip install 'gearcore[sweep]'", file=sys.stderr)
     else:
         for workers in (1, 2):
-            with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                              dashboard_address=":0") as cluster, Client(cluster) as client:
+            with local_cluster(workers) as cluster, Client(cluster) as client:
                 sweep(_grid(4 * workers, 0.0), dask=client, progress=False)
                 for ind in (True, False):
                     med, rates = _time_sweep(args.runs, args.repeats, ind, dask=client,
                                              chunk_size=max(1, args.runs // (8 * workers)))
                     results[f"dask_{workers}_{'ind' if ind else 'metrics'}"] = {"median": med,
                                                                                 "all": rates}
+    # what else ran meanwhile shows in the load average at the end (ours adds up to 2)
+    results["load_average_at_end"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     for backend in ("pool", "dask"):
         for kind in ("ind", "metrics"):
             one, two = results.get(f"{backend}_1_{kind}"), results.get(f"{backend}_2_{kind}")
@@ -109,7 +111,9 @@ def main(argv=None):
         return 0
     print(f"{cores} usable cores, start method {results['start_method']}, {args.runs} steady runs "
           f"per sweep, median of {args.repeats}")
-    print(f"load average at start {results['load_average_at_start']}; in-process solve alone: "
+    load = [("?" if v is None else f"{v:.2f}")
+            for v in (results["load_average_at_start"], results["load_average_at_end"])]
+    print(f"load average at start {load[0]}, at end {load[1]}; in-process solve alone: "
           f"{results['in_process_solves_per_s']:.1f} runs/s")
     print(f"{'back-end':<22}{'what':<22}{'1 worker':>12}{'2 workers':>12}{'efficiency':>12}")
     for backend, label in (("pool", "local pool"), ("dask", "Dask LocalCluster")):

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 from scipy import signal as _sig
@@ -125,10 +126,19 @@ def housing_response(x, fs, f_h=4000.0, zeta=0.05, gain=1.0):
     x = np.asarray(x, dtype=float)
     if not (0 < f_h < fs / 2):
         raise ValueError(f"Parameter 'f_h' = {f_h!r} Hz; allowed: 0 < f_h < fs/2 = {fs / 2:g} Hz.")
-    b, a = housing_filter(fs, f_h, zeta)
-    zi = _sig.lfilter_zi(b, a) * (x[0] if x.size else 0.0)
-    y, _ = _sig.lfilter(b, a, x, zi=zi)
+    b, a, zi = _housing_coefficients(fs, f_h, zeta)
+    y, _ = _sig.lfilter(b, a, x, zi=zi * (x[0] if x.size else 0.0))
     return gain * y
+
+
+@lru_cache(maxsize=64)
+def _housing_coefficients(fs, f_h, zeta):
+    # (b, a) and the unit-step initial state: the same for every run at one speed
+    b, a = housing_filter(fs, f_h, zeta)
+    zi = _sig.lfilter_zi(b, a)
+    for v in (b, a, zi):
+        v.flags.writeable = False
+    return b, a, zi
 
 
 def housing_filter(fs, f_h, zeta):
@@ -178,15 +188,29 @@ def shaft_angle(result, shaft="pinion"):
     the nominal mesh period T (see the module notes).
     """
     _check_shaft(shaft)
-    z1 = result.params.z1
+    z1 = result.param_value("z1")
     pos = result.tooth.astype(float) + result.tau
     if pos.size == 0:
         return pos
-    step = np.mod(np.diff(pos) + z1 / 2, z1) - z1 / 2
+    step = _mod_near(np.diff(pos) + z1 / 2, z1) - z1 / 2
     pom = np.concatenate([[pos[0]], pos[0] + np.cumsum(step)])
     pom += z1 * round((result.t[0] / result.meta["T"] - pos[0]) / z1)
     phi2 = 2 * math.pi * pom / z1
     return phi2 if shaft == "pinion" else phi2 / result.meta["u"]
+
+
+def _mod_near(v, m):
+    """``numpy.mod(v, m)`` for m > 0, cheaply where -m < v < 2m (the unwrap's case).
+
+    There the remainder is v, v + m or v - m, the same floating-point result as
+    numpy's fmod-based one (v - m is exact for m <= v < 2m; a zero may differ in
+    sign only); other values go through numpy.mod.
+    """
+    out = np.where(v < 0.0, v + m, np.where(v >= m, v - m, v))
+    far = (v <= -m) | (v >= 2 * m)
+    if far.any():
+        out[far] = np.mod(v[far], m)
+    return out
 
 
 def tachometer(t, angle, edge_deg=None, width_deg=30.0, high=5.0):
@@ -223,7 +247,9 @@ def tachometer(t, angle, edge_deg=None, width_deg=30.0, high=5.0):
         raise ValueError(f"Parameter 'width_deg' = {width_deg!r}; allowed: edge_deg < width_deg < "
                          f"360 - edge_deg (edge_deg = {edge_deg:.4g}).")
     # angle measured from half an edge before the revolution mark
-    a = np.mod(angle + e / 2, 2 * math.pi)
+    a = angle + e / 2
+    # numpy.mod, or for a non-negative angle (as recorded runs have) the same from fmod alone
+    a = np.fmod(a, 2 * math.pi) if a.size and a.min() >= 0 else np.mod(a, 2 * math.pi)
     rise = np.clip(a / e, 0.0, 1.0)
     fall = np.clip((w + e - a) / e, 0.0, 1.0)
     return high * np.minimum(rise, fall)
@@ -350,7 +376,8 @@ def measure(result, *, housing=Housing(), tones=DEFAULT_TONES, random_level=0.2,
     if t.size < 16:
         raise ValueError(f"The result has {t.size} samples; allowed: at least 16.")
     dt = np.diff(t)
-    if np.ptp(dt) > 1e-6 * dt.mean():
+    dt_mean = dt.mean()
+    if np.ptp(dt) > 1e-6 * dt_mean:
         raise ValueError("The result's samples are not uniform in time; select one operating "
                          "period (Result.select(period=4)) or use the steady scenario.")
     if not (isinstance(random_level, (int, float)) and math.isfinite(random_level)
@@ -363,8 +390,8 @@ def measure(result, *, housing=Housing(), tones=DEFAULT_TONES, random_level=0.2,
         if not (k > 0 and a >= 0 and math.isfinite(k) and math.isfinite(a)):
             raise ValueError(f"Parameter 'tones' holds ({k!r}, {a!r}); allowed: (order > 0, "
                              f"amplitude >= 0) pairs.")
-    fs = 1.0 / dt.mean()
-    p = result.params
+    fs = 1.0 / dt_mean
+    z1, z2 = result.param_value("z1"), result.param_value("z2")
     phi2 = shaft_angle(result, "pinion")
     f1 = (phi2[-1] - phi2[0]) / (t[-1] - t[0]) / (2 * math.pi)
     u = result.meta["u"]
@@ -377,24 +404,32 @@ def measure(result, *, housing=Housing(), tones=DEFAULT_TONES, random_level=0.2,
     ss_tones, ss_random, ss_noise = np.random.SeedSequence(seed).spawn(3)
     phases = np.random.default_rng(ss_tones).uniform(0, 2 * math.pi, len(tones))
     o = np.zeros_like(t)
+    tt = t - t[0]
     for (k, a), ph in zip(tones, phases):
-        o += a * rms_s * np.cos(2 * math.pi * k * f1 * (t - t[0]) + ph)
-    q = np.zeros_like(t)
+        # a*rms_s * cos(2*pi*k*f1*(t - t0) + ph), evaluated in place
+        arg = np.multiply(2 * math.pi * k * f1, tt)
+        arg += ph
+        np.cos(arg, out=arg)
+        arg *= a * rms_s
+        o += arg
     if random_level > 0:
         w = np.random.default_rng(ss_random).standard_normal(t.size)
         if housing is not None:
             w = housing_response(w, fs, housing.f_h, housing.zeta, 1.0)
         q = random_level * rms_s * w / np.sqrt(np.mean(w * w))
-    n = np.zeros_like(t)
+    else:
+        q = np.zeros_like(t)
     if snr_db is not None:
         n = rms_s * 10 ** (-snr_db / 20) * np.random.default_rng(ss_noise).standard_normal(t.size)
+    else:
+        n = np.zeros_like(t)
     angle = phi2 if tach_shaft == "pinion" else phi2 / u
     tach = tachometer(t, angle)
     return Measurement(
         t=t, fs=fs, x=sync + o + q + n, parts={"sync": sync, "tones": o, "random": q, "noise": n},
         tach=tach, tach_shaft=tach_shaft, pulses=pulse_times(t, tach),
-        shaft_hz={"pinion": f1, "wheel": f1 / u}, f_mesh=f1 * p.z1,
-        teeth={"pinion": p.z1, "wheel": p.z2},
+        shaft_hz={"pinion": f1, "wheel": f1 / u}, f_mesh=f1 * z1,
+        teeth={"pinion": z1, "wheel": z2},
         options={"housing": None if housing is None else vars(housing).copy(), "tones": tones,
                  "random_level": random_level, "snr_db": snr_db, "seed": seed, "signal": signal},
         meta=result.meta,

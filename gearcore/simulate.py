@@ -2,6 +2,7 @@
 
 import math
 import time
+from functools import lru_cache
 from types import SimpleNamespace
 
 import numpy as np
@@ -14,8 +15,9 @@ from .params import GearboxParams
 from .result import Result
 from .scenarios import MODE_FULL, MODE_STEADY, SCENARIOS, period_of, sample_times
 
-__all__ = ["simulate", "SimulationError", "SimulationCancelled", "derived", "pack", "initial_state",
-           "run_kernel", "kernel_outputs", "tolerances", "max_step", "breakpoints", "DEFAULT_RTOL"]
+__all__ = ["simulate", "SimulationError", "SimulationCancelled", "derived", "DERIVED_FROM", "pack",
+           "initial_state", "run_kernel", "kernel_outputs", "tolerances", "max_step", "breakpoints",
+           "DEFAULT_RTOL"]
 
 #: Default relative tolerance of the integrator.
 DEFAULT_RTOL = 1e-6
@@ -59,8 +61,27 @@ _STATUS_REASON = {
 }
 
 
+#: The parameters `derived` depends on: geometry, inertias, stiffnesses, motor and load.
+DERIVED_FROM = ("z1", "z2", "module_mm", "pressure_angle_deg", "I_s", "I_1p", "I_2p", "I_m",
+                "k1", "k2", "C", "g", "a_k", "b_k", "c_k", "n_sync_rpm", "n_rated_rpm",
+                "M_rated", "breakdown_ratio", "load_factor")
+
+
 def derived(p):
-    """Quantities derived from the parameters (MODEL.md 3, 9, 10, 12) as a dict, SI."""
+    """Quantities derived from the parameters (MODEL.md 3, 9, 10, 12) as a dict, SI.
+
+    Computed once per set of the `DERIVED_FROM` values (the runs of a sweep over
+    errors, faults, damping or seeds share them); the dict returned is the
+    caller's own.
+    """
+    d = _derived(tuple(getattr(p, name) for name in DERIVED_FROM))
+    return {**d, "natural_frequencies_hz": list(d["natural_frequencies_hz"])}
+
+
+@lru_cache(maxsize=256)
+def _derived(key):
+    # from the DERIVED_FROM values alone: reading any other parameter fails here at once
+    p = SimpleNamespace(**dict(zip(DERIVED_FROM, key)))
     r1, r2, u, p_b = geometry(p)
     M_rN = p.load_factor * u * p.M_rated
     md = modes(p)
@@ -216,7 +237,8 @@ def run_kernel(P, e, f, pits, z0, t_out, *, rtol, brk=None, atol, h_max, max_ste
 
 def kernel_outputs(P, e, f, pits, t_out, Y):
     """Columns (F, F_t, M1, M_h, M2, dw2/dt, dw3/dt, tau, tooth) at each sample."""
-    out = np.empty((t_out.size, 9))
+    # column-major: each output (a signal of the Result) contiguous
+    out = np.empty((9, t_out.size)).T
     K.sample_outputs(t_out, Y, P, e, f, pits, out)
     return out
 
@@ -258,18 +280,17 @@ def simulate(params=None, scenario="steady", *, rtol=DEFAULT_RTOL, max_seconds=D
     wall0 = time.perf_counter()
     if scenario not in SCENARIOS:
         raise ValueError(f"Unknown scenario '{scenario}'; allowed: {', '.join(SCENARIOS)}.")
+    # A plain snapshot of the validated values: later changes to the caller's object do
+    # not reach this run, and no Parameterized is built on the hot path (a dict, as a
+    # sweep passes, is checked without building one; `Result.params` builds it on demand).
     if params is None:
-        params = GearboxParams(**overrides)
+        values = GearboxParams.validated(overrides)
     elif isinstance(params, GearboxParams):
-        if overrides:
-            params = params.copy(**overrides)
+        values = (params.copy(**overrides) if overrides else params).to_dict()
     elif isinstance(params, dict):
-        params = GearboxParams.from_dict({**params, **overrides})
+        values = GearboxParams.validated({**params, **overrides})
     else:
         raise ValueError(f"params must be a GearboxParams or a dict, not {type(params).__name__}.")
-    # A plain snapshot of the validated values: later changes to the caller's object do
-    # not reach this run, and no second Parameterized is built on the hot path.
-    values = params.to_dict()
     p = SimpleNamespace(**values)
     if not (isinstance(rtol, float) and 1e-12 <= rtol <= 1e-2):
         raise ValueError(f"rtol = {rtol!r}; allowed: a float, 1e-12 <= rtol <= 1e-2.")
