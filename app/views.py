@@ -83,16 +83,15 @@ const V = Bokeh.require("core/visuals/visual").VisualProperties
 if (!V.prototype.__gearcore_css_off) {
   V.prototype._get_css_value = function (name) { return "" }
   V.prototype.__gearcore_css_off = true
-  // the plots' base font size: read once per animation frame, not once per text painted
+  // the plots' base font size: read once per plot, not once per text painted.  Reading it
+  // is getComputedStyle, which after any change to the page (a status line) recomputes the
+  // page's styles; the page's font size never changes, and the plots' texts are sized in px.
   const P = Bokeh.require("models/plots/plot_canvas").PlotView.prototype
   const get = Object.getOwnPropertyDescriptor(P, "base_font_size").get
-  let frame = 0
-  const tick = () => { frame += 1; requestAnimationFrame(tick) }
-  requestAnimationFrame(tick)
   Object.defineProperty(P, "base_font_size", {
     configurable: true,
     get() {
-      if (this.__gc_frame !== frame) { this.__gc_bfs = get.call(this); this.__gc_frame = frame }
+      if (this.__gc_bfs == null) this.__gc_bfs = get.call(this)
       return this.__gc_bfs
     },
   })
@@ -113,6 +112,8 @@ def server_full():
     """True if `MAX_SESSIONS` pages are open already."""
     return len(_LIVE) >= MAX_SESSIONS
 ZOOM_DEBOUNCE_MS = 50
+#: The overview strip follows this long after the last of a series of answers (a drag). [ms]
+OVERVIEW_DEBOUNCE_MS = 250
 
 
 def label_of(name):
@@ -206,6 +207,7 @@ class Dashboard(pn.viewable.Viewer):
         self._first_done = False
         self._drawn = None  # (scenario, x_unit, extent, window) of the last frame
         self._zoom_pending = False
+        self._overview_pending, self._overview_fr, self._overview_key = False, None, None
         self._url_pending = False
         self._setting_range = False
         self.plots = PanelSet()
@@ -723,12 +725,39 @@ class Dashboard(pn.viewable.Viewer):
         self._setting_range = True
         try:
             with held(self.doc):
-                self.plots.apply(fr, set_window=set_window, overview=overview)
+                self.plots.apply(fr, set_window=set_window, overview=False)
+                if overview:
+                    self._overview_soon(fr)
                 self.readout.object = self._readout_html(fr)
                 if status is not None:
                     self.status.object = status
         finally:
             self._setting_range = False
+
+    def _overview_soon(self, fr):
+        """Update the overview strip now for a new run or unit, else once answers pause.
+
+        While a slider is dragged every answer redraws five plots; the strip, a sixth,
+        follows OVERVIEW_DEBOUNCE_MS after the last of them.
+        """
+        key = (fr["x_unit"], fr["extent"])
+        self._overview_fr = fr
+        live = self.doc is not None and self.doc.session_context is not None
+        if not live or key != self._overview_key:
+            self._overview_key = key
+            self.plots.apply_overview(fr)
+            self._overview_fr = None
+            return
+        if not self._overview_pending:
+            self._overview_pending = True
+            self.doc.add_timeout_callback(self._overview_now, OVERVIEW_DEBOUNCE_MS)
+
+    def _overview_now(self):
+        self._overview_pending = False
+        fr, self._overview_fr = self._overview_fr, None
+        if fr is not None:
+            with held(self.doc):
+                self.plots.apply_overview(fr)
 
     def _status_html(self):
         text = self.state.status()

@@ -563,7 +563,12 @@ class PanelSet:
             w0, w1 = fr["window"]
             # (no bounds: bounds of the old unit would clamp the new window on the way)
             self.x_range.update(start=w0, end=w1, reset_start=e0, reset_end=e1)
-        if overview and self.overview is not None:
+        if overview:
+            self.apply_overview(fr)
+
+    def apply_overview(self, fr):
+        """Show the overview strip of a `frame` (K_d over the whole run, the period labels)."""
+        if self.overview is not None:
             _set_columns(self.overview_source, fr["overview"])
             _set(self.overview_labels, fr["overview_labels"])
             e0, e1 = fr["extent"]

@@ -56,6 +56,20 @@ def test_moving_the_C_s_slider_changes_Da(open_page):
     pg.wait("gc.widget('gc-w-C_s').value === 0")
 
 
+def test_overview_strip_follows_the_last_answer_of_a_drag(open_page):
+    # during a drag the strip is left out of the redraws; it must catch up with the last one
+    pg = open_page()
+    pg.wait("gc.ready()")
+    before = pg.fingerprint("Kd")
+    drag_slider(pg, "gc-w-C_s", 0.0, steps=30)
+    pg.wait_changed(before, "Kd")
+    pg.wait("gc.widget('gc-w-C_s').value === 0")
+    # the strip is peak-preserving: its extremes are those of the K_d plot (same samples)
+    pg.wait("(() => { const y = Array.from(gc.src('overview').data.y), k = gc.ys('Kd');"
+            " return y.length > 100 && Math.max(...y) === Math.max(...k) &&"
+            " Math.min(...y) === Math.min(...k) })()", timeout=10_000)
+
+
 def test_broken_tooth_shows_its_disturbance(open_page):
     pg = open_page()
     healthy = pg.js("gc.maxabs('Kd')")
