@@ -14,7 +14,11 @@ the server's memory), then:
    sliders C_s, e1_um, l_um or mu to a new value, waits until all five plots hold
    new data, pauses 0.2-1.0 s (a student looking) and goes on, until ``--seconds``
    after the last page has opened.  They drive the page's own widget models, the
-   same ones a browser drives;
+   same ones a browser drives.  They run in ``--client-procs`` processes (default
+   4), so that their own work (each deserialises the whole page and every update)
+   is not queued behind one interpreter lock; their CPU is reported apart from
+   the server's.  The server runs as ``scripts/serve`` and the Docker image run
+   it (``PYTHONMALLOC=malloc``, docs/deploy.md "Memory");
 3. beside them, one real Chromium page (Playwright, Debian's Chromium) does the
    same with the C_s slider and measures, in the page, the time from the change
    to all five plots holding the new data: what a student sees;
@@ -124,7 +128,9 @@ class Server:
              "--liveness", "--check-unused-sessions", str(check_ms),
              "--unused-session-lifetime", str(lifetime_ms), "--log-level", "debug"],
             cwd=ROOT, stdout=self._fh, stderr=subprocess.STDOUT,
-            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+            # as scripts/serve and the Docker image run it (docs/deploy.md, "Memory")
+            env=dict(os.environ, PYTHONUNBUFFERED="1",
+                     PYTHONMALLOC=os.environ.get("PYTHONMALLOC", "malloc")))
         self.pid = self.proc.pid
         deadline = time.monotonic() + 120
         while True:
@@ -514,14 +520,18 @@ def main(argv=None):
         for pr in procs:
             try:
                 part = queue.get(timeout=30)
-            except Exception:  # noqa: BLE001 - a process that died: counted below
+            except Exception:  # noqa: BLE001 - a process that died or hangs: counted below
+                results["errors"].append("a load-generator process sent no results (its sessions "
+                                         "hang or it died): their changes are missing")
                 break
             gen_cpu += part.pop("cpu")
             for k, v in part.items():
                 results[k] += v
         for pr in procs:
             pr.join(timeout=10)
-            if pr.exitcode not in (0, None):
+            if pr.exitcode is None:
+                pr.kill()
+            elif pr.exitcode != 0:
                 results["errors"].append(f"load-generator process ended with exit code {pr.exitcode}")
 
         # the server drops closed sessions after check + lifetime; give it that and a margin

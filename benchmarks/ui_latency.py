@@ -135,7 +135,9 @@ def free_port():
 def serve(target, port, log):
     proc = subprocess.Popen([sys.executable, "-m", "panel", "serve", str(target), "--port", str(port),
                              "--address", "127.0.0.1", "--allow-websocket-origin",
-                             f"127.0.0.1:{port}"], cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
+                             f"127.0.0.1:{port}"], cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
+                            # as scripts/serve and the Docker image run the dashboard
+                            env=dict(os.environ, PYTHONMALLOC=os.environ.get("PYTHONMALLOC", "malloc")))
     name = Path(target).stem if Path(target).suffix else Path(target).name
     url = f"http://127.0.0.1:{port}/{name}"
     deadline = time.monotonic() + 90
