@@ -19,10 +19,12 @@ light; the Diagnostics and Sweep work runs in the solver's worker processes.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import io
 import os
 import tempfile
 import threading
+import time
 from functools import partial
 
 import numpy as np
@@ -112,8 +114,9 @@ def server_full():
     """True if `MAX_SESSIONS` pages are open already."""
     return len(_LIVE) >= MAX_SESSIONS
 ZOOM_DEBOUNCE_MS = 50
-#: The overview strip follows this long after the last of a series of answers (a drag). [ms]
-OVERVIEW_DEBOUNCE_MS = 250
+#: During a series of answers (a drag), the overview strip, the readout and the status line
+#: follow this long after the last of them. [ms]
+REST_DEBOUNCE_MS = 250
 
 
 def label_of(name):
@@ -207,7 +210,7 @@ class Dashboard(pn.viewable.Viewer):
         self._first_done = False
         self._drawn = None  # (scenario, x_unit, extent, window) of the last frame
         self._zoom_pending = False
-        self._overview_pending, self._overview_fr, self._overview_key = False, None, None
+        self._rest_pending, self._rest, self._rest_key, self._last_shown = False, None, None, 0.0
         self._url_pending = False
         self._setting_range = False
         self.plots = PanelSet()
@@ -726,38 +729,49 @@ class Dashboard(pn.viewable.Viewer):
         try:
             with held(self.doc):
                 self.plots.apply(fr, set_window=set_window, overview=False)
-                if overview:
-                    self._overview_soon(fr)
-                self.readout.object = self._readout_html(fr)
-                if status is not None:
-                    self.status.object = status
+                self._rest_soon(fr, overview, status)
         finally:
             self._setting_range = False
 
-    def _overview_soon(self, fr):
-        """Update the overview strip now for a new run or unit, else once answers pause.
+    def _rest_soon(self, fr, overview, status):
+        """The overview strip, the Pearson readout and the status line of a shown frame.
 
-        While a slider is dragged every answer redraws five plots; the strip, a sixth,
-        follows OVERVIEW_DEBOUNCE_MS after the last of them.
+        Now for a new run, scenario or unit, or outside a live session; during a
+        series of answers (a slider dragged) once REST_DEBOUNCE_MS have passed after
+        the last of them: each of them re-lays out the page in the browser, and the
+        five plots are what the drag is about.
         """
         key = (fr["x_unit"], fr["extent"])
-        self._overview_fr = fr
+        self._rest = (fr, overview or (self._rest is not None and self._rest[1]),
+                      status if status is not None else (self._rest[2] if self._rest else None))
         live = self.doc is not None and self.doc.session_context is not None
-        if not live or key != self._overview_key:
-            self._overview_key = key
-            self.plots.apply_overview(fr)
-            self._overview_fr = None
+        series = self._series()
+        if not live or key != self._rest_key or not series:
+            self._rest_key = key
+            self._rest_now(hold=False)
             return
-        if not self._overview_pending:
-            self._overview_pending = True
-            self.doc.add_timeout_callback(self._overview_now, OVERVIEW_DEBOUNCE_MS)
+        if not self._rest_pending:
+            self._rest_pending = True
+            self.doc.add_timeout_callback(self._rest_now, REST_DEBOUNCE_MS)
 
-    def _overview_now(self):
-        self._overview_pending = False
-        fr, self._overview_fr = self._overview_fr, None
-        if fr is not None:
-            with held(self.doc):
+    def _series(self):
+        """True while answers come in a series (the previous one shown less than a moment ago)."""
+        now = time.monotonic()
+        last, self._last_shown = self._last_shown, now
+        return now - last < REST_DEBOUNCE_MS / 1000
+
+    def _rest_now(self, hold=True):
+        self._rest_pending = False
+        rest, self._rest = self._rest, None
+        if rest is None:
+            return
+        fr, overview, status = rest
+        with held(self.doc) if hold else contextlib.nullcontext():
+            if overview:
                 self.plots.apply_overview(fr)
+            self.readout.object = self._readout_html(fr)
+            if status is not None:
+                self.status.object = status
 
     def _status_html(self):
         text = self.state.status()
