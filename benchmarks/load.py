@@ -304,6 +304,17 @@ def _noop():
     pass
 
 
+def _deep_message_loop():
+    """Room for bokeh.client's message loop, which nests one await chain per message.
+
+    ``ClientConnection._next`` awaits ``_handle_messages``, which awaits ``_next``
+    for the next message, so a session that has received a few hundred messages
+    passes Python's default recursion limit (a minute of slider changes does).
+    """
+    sys.setrecursionlimit(1_000_000)
+    threading.stack_size(512 * 1024 * 1024)  # the C stack of each session's thread
+
+
 class _SharedStop:
     """results["stop"] of a client process: [0] reads the main process's stop time."""
 
@@ -323,6 +334,7 @@ def _client_process(indices, url, starts, stop, opened, ended, queue):
     browser runs on a machine of its own.
     """
     _import_panel_models()
+    _deep_message_loop()
 
     def bump(counter):
         def f():
@@ -453,6 +465,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
 
     _import_panel_models()
+    _deep_message_loop()
     server = None
     if args.url:
         url, pid = args.url, args.server_pid
