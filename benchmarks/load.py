@@ -18,7 +18,7 @@ the server's memory), then:
    4), so that their own work (each deserialises the whole page and every update)
    is not queued behind one interpreter lock; their CPU is reported apart from
    the server's.  The server runs as ``scripts/serve`` and the Docker image run
-   it (``PYTHONMALLOC=malloc``, docs/deploy.md "Memory");
+   it (``PYTHONMALLOC=malloc``, docs/deploy.md "Capacity");
 3. beside them, one real Chromium page (Playwright, Debian's Chromium) does the
    same with the C_s slider and measures, in the page, the time from the change
    to all five plots holding the new data: what a student sees;
@@ -128,7 +128,7 @@ class Server:
              "--liveness", "--check-unused-sessions", str(check_ms),
              "--unused-session-lifetime", str(lifetime_ms), "--log-level", "debug"],
             cwd=ROOT, stdout=self._fh, stderr=subprocess.STDOUT,
-            # as scripts/serve and the Docker image run it (docs/deploy.md, "Memory")
+            # as scripts/serve and the Docker image run it (docs/deploy.md, "Capacity")
             env=dict(os.environ, PYTHONUNBUFFERED="1",
                      PYTHONMALLOC=os.environ.get("PYTHONMALLOC", "malloc")))
         self.pid = self.proc.pid
