@@ -114,6 +114,8 @@ def server_full():
     """True if `MAX_SESSIONS` pages are open already."""
     return len(_LIVE) >= MAX_SESSIONS
 ZOOM_DEBOUNCE_MS = 50
+#: A solve shows "solving" on the busy line once it has run this long. [ms]
+BUSY_SHOW_MS = 150
 #: During a series of answers (a drag), the overview strip, the readout and the status line
 #: follow this long after the last of them. [ms]
 REST_DEBOUNCE_MS = 250
@@ -211,6 +213,7 @@ class Dashboard(pn.viewable.Viewer):
         self._drawn = None  # (scenario, x_unit, extent, window) of the last frame
         self._zoom_pending = False
         self._rest_pending, self._rest, self._rest_key, self._last_shown = False, None, None, 0.0
+        self._busy_pending = self._busy_shown = False
         self._url_pending = False
         self._setting_range = False
         self.plots = PanelSet()
@@ -666,10 +669,26 @@ class Dashboard(pn.viewable.Viewer):
                 f"<div class='gc-bar'><div style='width: {pct}%'></div></div>")
 
     def _on_busy(self, *events):
+        """The busy line: "ready" at once, "solving" only for a solve still running after
+        BUSY_SHOW_MS (an answer within a blink, or a drag's stream of them, never flickers
+        it: each flip re-lays out the page in the browser)."""
         s = self.state
+        live = self.doc is not None and self.doc.session_context is not None
+        if s.busy and live and not self._busy_shown:
+            if not self._busy_pending:
+                self._busy_pending = True
+                self.doc.add_timeout_callback(self._busy_show, BUSY_SHOW_MS)
+            return
+        self._busy_shown = s.busy
         html = self._busy_html(s.busy, s.progress if s.scenario == "full" else None)
         if self.busy.object != html:
             self.busy.object = html
+
+    def _busy_show(self):
+        self._busy_pending = False
+        if self.state.busy:
+            self._busy_shown = True
+            self._on_busy()
 
     def _on_message(self, *events):
         s = self.state
