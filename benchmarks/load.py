@@ -279,9 +279,12 @@ class ClientSession(threading.Thread):
             w = widgets[name]
             step = getattr(w, "step", None) or (w.end - w.start) / 1000
             while True:
-                value = round(self.rng.uniform(w.start, w.end) / step) * step
+                # a value on the slider's grid, clearly away from the current one: two floats
+                # a rounding apart (0.095 and 0.09500000000000001) are one slider value, and
+                # the page rightly does not solve again for it
+                value = round(round(self.rng.uniform(w.start, w.end) / step) * step, 9)
                 value = min(max(value, w.start), w.end)
-                if value != w.value and (name, value) not in seen:
+                if abs(value - w.value) > step / 2 and (name, value) not in seen:
                     break
             seen.add((name, value))
             t0 = time.monotonic()
