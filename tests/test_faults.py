@@ -34,7 +34,7 @@ pytestmark = pytest.mark.slow
 LONG = dict(t_runup=10.0, t_free=10.0, t_ramp=10.0, t_const=10.0, samples_per_mesh=8)
 #: A full run of about three seconds (a stiffer mesh: more steps): long enough to still be
 #: running while the other sessions' runs are started and their workers found.
-SLOW = dict(LONG, C=8e9)
+SLOW = dict(LONG, C=2e10)
 TIMEOUT = 120.0  # upper bound on any wait here [s]
 
 
