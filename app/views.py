@@ -19,7 +19,6 @@ light; the Diagnostics and Sweep work runs in the solver's worker processes.
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import io
 import os
 import tempfile
@@ -747,7 +746,7 @@ class Dashboard(pn.viewable.Viewer):
         self._setting_range = True
         try:
             with held(self.doc):
-                self.plots.apply(fr, set_window=set_window, overview=False)
+                self.plots.apply(fr, set_window=set_window)
                 self._rest_soon(fr, overview, status)
         finally:
             self._setting_range = False
@@ -761,36 +760,36 @@ class Dashboard(pn.viewable.Viewer):
         five plots are what the drag is about.
         """
         key = (fr["x_unit"], fr["extent"])
-        self._rest = (fr, overview or (self._rest is not None and self._rest[1]),
-                      status if status is not None else (self._rest[2] if self._rest else None))
+        pending = self._rest
+        if pending is not None:  # a newer frame replaces a waiting one, not what it was to update
+            overview = overview or pending[1]
+            status = pending[2] if status is None else status
+        self._rest = (fr, overview, status)
+        now = time.monotonic()
+        series, self._last_shown = now - self._last_shown < REST_DEBOUNCE_MS / 1000, now
         live = self.doc is not None and self.doc.session_context is not None
-        series = self._series()
         if not live or key != self._rest_key or not series:
             self._rest_key = key
-            self._rest_now(hold=False)
-            return
-        if not self._rest_pending:
+            self._apply_rest()
+        elif not self._rest_pending:
             self._rest_pending = True
-            self.doc.add_timeout_callback(self._rest_now, REST_DEBOUNCE_MS)
+            self.doc.add_timeout_callback(self._rest_later, REST_DEBOUNCE_MS)
 
-    def _series(self):
-        """True while answers come in a series (the previous one shown less than a moment ago)."""
-        now = time.monotonic()
-        last, self._last_shown = self._last_shown, now
-        return now - last < REST_DEBOUNCE_MS / 1000
-
-    def _rest_now(self, hold=True):
+    def _rest_later(self):
         self._rest_pending = False
+        with held(self.doc):
+            self._apply_rest()
+
+    def _apply_rest(self):
         rest, self._rest = self._rest, None
         if rest is None:
             return
         fr, overview, status = rest
-        with held(self.doc) if hold else contextlib.nullcontext():
-            if overview:
-                self.plots.apply_overview(fr)
-            self.readout.object = self._readout_html(fr)
-            if status is not None:
-                self.status.object = status
+        if overview:
+            self.plots.apply_overview(fr)
+        self.readout.object = self._readout_html(fr)
+        if status is not None:
+            self.status.object = status
 
     def _status_html(self):
         text = self.state.status()

@@ -371,16 +371,6 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
     }
 
 
-def _glyph(fig, source, glyph, **renderer):
-    """Add `glyph` on `source` to `fig`, leaving its selection and muted looks to the browser.
-
-    ``figure.line`` and friends build a non-selection and a muted copy of every glyph
-    as models of their own; with ``"auto"`` the browser derives them.  Fewer models
-    make every page cheaper to build, send and load.
-    """
-    return fig.add_glyph(source, glyph, **renderer)
-
-
 class PanelSet:
     """The five linked panels (and an optional overview strip), built once.
 
@@ -436,21 +426,25 @@ class PanelSet:
                                     name=f"{name}-bars")
             labels = ColumnDataSource({"x": [], "y": [], "text": [], "color": []},
                                       name=f"{name}-labels")
-            # renderers with nothing to show are hidden: hidden renderers cost no redraw
-            r_teeth = _glyph(fig, self.teeth, VSpan(x="x", line_color="#b8b8b8", line_alpha=0.6,
-                                                    line_width=1, line_dash="dotted"), visible=False)
-            r_periods = _glyph(fig, self.periods, VSpan(x="x", line_color="#555555", line_width=2,
-                                                        line_dash="dashed"), visible=False)
-            r_ref = _glyph(fig, self.refs, Line(x="x", y=name, line_color=REF_COLOR, line_width=1),
-                           visible=False)
+            # renderers with nothing to show are hidden: hidden renderers cost no redraw.
+            # add_glyph leaves a glyph's selection and muted looks to the browser ("auto"):
+            # figure.line and friends build both as models of their own, and every model
+            # makes the page dearer to build, send and load.
+            r_teeth = fig.add_glyph(self.teeth, VSpan(x="x", line_color="#b8b8b8", line_alpha=0.6,
+                                                      line_width=1, line_dash="dotted"),
+                                    visible=False)
+            r_periods = fig.add_glyph(self.periods, VSpan(x="x", line_color="#555555", line_width=2,
+                                                          line_dash="dashed"), visible=False)
+            r_ref = fig.add_glyph(self.refs, Line(x="x", y=name, line_color=REF_COLOR, line_width=1),
+                                  visible=False)
             self._toggled.append((r_teeth, "teeth"))
             self._toggled.append((r_periods, "periods"))
             self._toggled.append((r_ref, "ref"))
             # width 1, opaque: wider or translucent lines are much slower to draw in software
-            r_line = _glyph(fig, self.lines, Line(x="x", y=name, line_color=LINE_COLOR, line_width=1))
+            r_line = fig.add_glyph(self.lines, Line(x="x", y=name, line_color=LINE_COLOR, line_width=1))
             if name in SCALE_BAR_PANELS:
-                _glyph(fig, bars, Segment(x0="x0", y0="y0", x1="x1", y1="y1",
-                                          line_color={"field": "color"}, line_width=3))
+                fig.add_glyph(bars, Segment(x0="x0", y0="y0", x1="x1", y1="y1",
+                                            line_color={"field": "color"}, line_width=3))
                 fig.add_layout(LabelSet(x="x", y="y", text="text", source=labels,
                                         text_color="color", text_font_size="10px", y_offset=-6,
                                         x_offset=2))
@@ -490,8 +484,8 @@ class PanelSet:
             ov.yaxis.axis_label_text_font_size = "11px"
             ov.xaxis.axis_label = X_UNITS["ms"]
             ov.xaxis.axis_label_text_font_size = "11px"
-            _glyph(ov, self.overview_source, Line(x="x", y="y", line_color=LINE_COLOR, line_width=1))
-            _glyph(ov, self.periods, VSpan(x="x", line_color="#555555", line_width=2, line_dash="dashed"))
+            ov.add_glyph(self.overview_source, Line(x="x", y="y", line_color=LINE_COLOR, line_width=1))
+            ov.add_glyph(self.periods, VSpan(x="x", line_color="#555555", line_width=2, line_dash="dashed"))
             ov.add_layout(LabelSet(x="x", y="y", text="text", source=self.overview_labels,
                                    text_font_size="10px", text_align="center", text_color="#555555"))
             rt = RangeTool(x_range=self.x_range)
@@ -534,8 +528,11 @@ class PanelSet:
         for hover, name, sym, unit in self.hovers:
             hover.tooltips = self._tooltips(name, sym, unit, x_unit)
 
-    def apply(self, fr, *, set_window=True, overview=True):
-        """Show a `frame`: replace source data and range ends only."""
+    def apply(self, fr, *, set_window=True):
+        """Show a `frame` on the five panels: replace source data and range ends only.
+
+        The overview strip is updated apart, by `apply_overview`.
+        """
         self.set_x_unit(fr["x_unit"])
         _set_columns(self.lines, fr["lines"])
         _set_columns(self.refs, fr["refs"])
@@ -563,8 +560,6 @@ class PanelSet:
             w0, w1 = fr["window"]
             # (no bounds: bounds of the old unit would clamp the new window on the way)
             self.x_range.update(start=w0, end=w1, reset_start=e0, reset_end=e1)
-        if overview:
-            self.apply_overview(fr)
 
     def apply_overview(self, fr):
         """Show the overview strip of a `frame` (K_d over the whole run, the period labels)."""
@@ -644,7 +639,7 @@ def caption_text(meta, params, scenario=None):
 def render_layout(run, x_unit="ms", window=None, reference=None, width=1400, panel_height=170):
     """A still layout: a caption of the parameters above the five panels."""
     ps = PanelSet(width=width, panel_height=panel_height, overview=False, interactive=False)
-    ps.apply(frame(run, x_unit, window, reference, n_out=2 * width), overview=False)
+    ps.apply(frame(run, x_unit, window, reference, n_out=2 * width))
     head, body = caption_text(run["meta"], run["params"], run["meta"].get("scenario"))
     div = Div(text=f"<div style='font: 12px sans-serif; width: {width - 20}px'><b>{head}</b><br>"
                    f"<span style='font-size: 10.5px'>{body}</span></div>", width=width)

@@ -113,7 +113,7 @@ def _signal_figure(entry, panel, result, ref, width, height):
     run = _mapping(_select(result, panel))
     reference = _mapping(_select(ref, panel)) if ref is not None else None
     ps = PanelSet(width=width, panel_height=height, overview=False, interactive=False)
-    ps.apply(frame(run, x_unit, window, reference, n_out=2 * width), overview=False)
+    ps.apply(frame(run, x_unit, window, reference, n_out=2 * width))
     fig = ps.figures[panel["signal"]]
     sym, unit, meaning = {n: (s, u, m) for n, s, u, m in PANELS}[panel["signal"]]
     fig.title.text = f"{panel['label']}: {meaning}"
