@@ -277,6 +277,7 @@ def test_sweep_tab_loads_a_sweep_file_and_refuses_a_bad_or_large_one(open_page):
         pg.page.locator(".gc-sweep-load input[type=file]").set_input_files(
             files=[{"name": name, "mimeType": "", "buffer": data}])
 
+
     send("e.parquet", buf.getvalue())
     pg.wait_text("gc-sweep-status", "e.parquet: 3 rows")
     send("notes.parquet", b"not a table")
@@ -284,6 +285,11 @@ def test_sweep_tab_loads_a_sweep_file_and_refuses_a_bad_or_large_one(open_page):
     send("huge.parquet", b"\0" * 12_000_000)  # over the 10 MB of a sweep file
     pg.page.locator(".gc-sweep-load .filepond--file-status").filter(
         has_text="Maximum file size is 10 MB").first.wait_for(timeout=20_000)
+    # clear the refused file before leaving the tab: FilePond, taken down with a refused
+    # file still in its box, reads that file after it is gone (a console error of its own)
+    pg.page.locator(".gc-sweep-load .filepond--action-remove-item").first.click()
+    pg.page.locator(".gc-sweep-load .filepond--item").first.wait_for(state="detached",
+                                                                      timeout=10_000)
     pg.page.get_by_text("Force and acceleration", exact=True).first.click()
     before = pg.fingerprint("Da")
     drag_slider(pg, "gc-w-C_s", 0.0)  # the page still draws
