@@ -1,5 +1,7 @@
 """Server hooks of the `app` directory: start and warm the solver processes at server start."""
 
+import logging
+import os
 import sys
 from pathlib import Path
 
@@ -23,6 +25,13 @@ def on_server_loaded(server_context):
         sys.path.insert(0, _ROOT)
     from app.worker import get_pool
 
+    if os.environ.get("GEARCORE_LOG_SOLVES", "") not in ("", "0"):
+        # each request of each session and its fate, in the server's log
+        log = logging.getLogger("gearcore.app")
+        log.setLevel(logging.DEBUG)
+        handler = logging.StreamHandler()
+        handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(message)s"))
+        log.addHandler(handler)
     get_pool()
     _warm_page_code()
 

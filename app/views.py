@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import asyncio
 import io
+import logging
 import os
 import tempfile
 import threading
@@ -41,6 +42,9 @@ from .state import RESONANCE_BAND, DashboardState, Run
 from .sweep_view import SweepView
 from .uploads import ChunkedUpload
 from .worker import BUSY_MESSAGE, SessionRunner, get_pool
+
+#: Each request and its fate, at DEBUG: shown with GEARCORE_LOG_SOLVES=1 (app_hooks.py)
+log = logging.getLogger("gearcore.app")
 
 __all__ = ["Dashboard", "GROUPS", "param_widget", "label_of", "FOCUS_COLOR", "held"]
 
@@ -258,6 +262,7 @@ class Dashboard(pn.viewable.Viewer):
             self.state.request()
 
     def _submit(self, req):
+        log.debug("session %x: request %d (%s)", id(self), req.generation, req.scenario)
         self.runner.submit(req)
 
     def _on_doc(self, fn, *args):
@@ -270,9 +275,12 @@ class Dashboard(pn.viewable.Viewer):
         self._on_doc(self._take_result, gen, scenario, out)
 
     def _take_result(self, gen, scenario, out):
-        self.state.accept(Run(gen, scenario, out["signals"], out["meta"], out["params"]))
+        shown = self.state.accept(Run(gen, scenario, out["signals"], out["meta"], out["params"]))
+        log.debug("session %x: answer %d (%s) %s", id(self), gen, scenario,
+                  "drawn" if shown else "stale, dropped")
 
     def _worker_error(self, gen, text):
+        log.debug("session %x: request %d failed: %s", id(self), gen, text or "(superseded)")
         kind = "warning" if text == BUSY_MESSAGE else "danger"
         self._on_doc(self.state.fail, gen, text, kind)
 

@@ -105,10 +105,17 @@ def worker_pids(server_pid):
 
 
 class Server:
-    def __init__(self, proc, port):
+    def __init__(self, proc, port, log=None):
         self.proc = proc
         self.port = port
+        self.log = log
         self.url = f"http://127.0.0.1:{port}/app"
+
+    def log_tail(self, n):
+        try:
+            return self.log.read_text(errors="replace").splitlines()[-n:]
+        except (AttributeError, OSError):
+            return []
 
     def workers(self):
         return worker_pids(self.proc.pid)
@@ -118,7 +125,7 @@ class Server:
 def server(tmp_path_factory):
     port = _free_port()
     log = tmp_path_factory.mktemp("server") / "panel.log"
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    env = dict(os.environ, PYTHONUNBUFFERED="1", GEARCORE_LOG_SOLVES="1")
     fh = open(log, "w")
     proc = subprocess.Popen(
         [sys.executable, "-m", "panel", "serve", "app", "--port", str(port),
@@ -126,7 +133,7 @@ def server(tmp_path_factory):
          # the Docker image's limit (scripts/docker-entrypoint): big uploads must survive it
          "--websocket-max-message-size", str(4 * 2**20)],
         cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, env=env)
-    srv = Server(proc, port)
+    srv = Server(proc, port, log)
     deadline = time.monotonic() + 90
     while True:
         if proc.poll() is not None:
@@ -206,8 +213,26 @@ class Page:
         return self.wait_text("gc-message", text, timeout)
 
 
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item, call):
+    rep = yield
+    if rep.when == "call":
+        item.gc_failed = rep.failed
+    return rep
+
+
+def _describe(pg):
+    """What a page shows, for the report of a failed test."""
+    try:
+        return pg.js("({status: gc.text('gc-status'), message: gc.text('gc-message'), "
+                     "busy: gc.text('gc-busy'), lesson: gc.text('gc-lessons-text').slice(0, 60), "
+                     "Kd: gc.src('lines') ? gc.fingerprint('Kd') : null})")
+    except Exception as exc:  # noqa: BLE001 - a closed or broken page
+        return f"(not readable: {exc})"
+
+
 @pytest.fixture()
-def open_page(browser, server):
+def open_page(browser, server, request):
     contexts = []
 
     def _open(query="", **kw):
@@ -223,6 +248,11 @@ def open_page(browser, server):
         return pg
 
     yield opener
+    if getattr(request.node, "gc_failed", False):
+        # for a failure seen only in CI: what each page showed, and the server's last words
+        for i, pg in enumerate(pages):
+            print(f"page {i}: {_describe(pg)}")
+        print("server log (last 40 lines):\n" + "\n".join(server.log_tail(40)))
     errors = [e for pg in pages for e in pg.errors]
     for ctx in contexts:
         ctx.close()
