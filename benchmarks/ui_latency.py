@@ -4,7 +4,8 @@ Starts ``panel serve app`` and a bare Panel slider-to-plot page, drives both in
 Debian's Chromium with Playwright, and measures in the page, from the moment a
 slider's value changes (set on the slider's model, exactly what dragging the
 handle does) until all five plots hold the new data (the measure the targets
-are set on), and, reported beside it, until the next frame has been painted:
+are set on: the moment the plots' data source is replaced, from its change
+signal), and, reported beside it, until the next frame has been painted:
 
 - the steady view, 30 changes (the live value, as while dragging);
 - the full run, 30 changes (value and release, as the full run waits for release);
@@ -78,22 +79,27 @@ window.bm = {
   },
   sources(names) { return names.map(n => bm.doc().get_model_by_name(n)) },
   // change the slider; resolve with [ms until every source holds the new data, ms until the
-  // next frame has been painted]
+  // next frame has been painted].  "Holds" is the moment the source's data is replaced
+  // (its change signal, after the glyphs listening to it): a poll would only see it once
+  // the browser is free again, after a paint of the plots that may have started meanwhile.
   change(names, value, release) {
     const srcs = bm.sources(names)
     const before = srcs.map(s => s.data)
     const m = bm.slider()
     return new Promise(resolve => {
-      const t0 = performance.now()
+      let t0 = 0, done = false
+      const slots = srcs.map(s => s.properties.data.change)
+      const check = () => {
+        if (done || !srcs.every((s, i) => s.data !== before[i])) return
+        done = true
+        const held = performance.now() - t0
+        slots.forEach(sig => sig.disconnect(check))
+        requestAnimationFrame(() => resolve([held, performance.now() - t0]))
+      }
+      slots.forEach(sig => sig.connect(check))
+      t0 = performance.now()
       m.value = value
       if (release) m.value_throttled = value
-      const check = () => {
-        if (srcs.every((s, i) => s.data !== before[i])) {
-          const held = performance.now() - t0
-          requestAnimationFrame(() => resolve([held, performance.now() - t0]))
-        } else setTimeout(check, 1)
-      }
-      check()
     })
   },
   // a new value every animation frame for `ms`; count data replacements of the first source
