@@ -82,12 +82,21 @@ URL_DEBOUNCE_MS = 400
 #: No stylesheet of this page (nor of Panel or Bokeh) sets such variables, so the
 #: lookup always answers "" and is turned off here; colours come from the figures.  The
 #: plots' base font size (another getComputedStyle, read for every text) is read once
-#: per animation frame.
+#: per plot, and a plot element's position stylesheet is written only when its text
+#: changes.
 CSS_LOOKUP_OFF = """
 const V = Bokeh.require("core/visuals/visual").VisualProperties
 if (!V.prototype.__gearcore_css_off) {
   V.prototype._get_css_value = function (name) { return "" }
   V.prototype.__gearcore_css_off = true
+  // Each plot element rewrites its position stylesheet on every redraw, mostly with the
+  // same text; a stylesheet rewritten makes the next text drawn on a canvas recompute the
+  // page's styles (a few ms each, several times per redraw).  The same text is not written.
+  const S = Bokeh.require("core/dom").InlineStyleSheet.prototype
+  const update = S._update
+  S._update = function (css) {
+    if (this.el.textContent !== css) update.call(this, css)
+  }
   // the plots' base font size: read once per plot, not once per text painted.  Reading it
   // is getComputedStyle, which after any change to the page (a status line) recomputes the
   // page's styles; the page's font size never changes, and the plots' texts are sized in px.
@@ -120,8 +129,58 @@ ZOOM_DEBOUNCE_MS = 50
 #: A solve shows "solving" on the busy line once it has run this long. [ms]
 BUSY_SHOW_MS = 150
 #: During a series of answers (a drag), the overview strip, the readout and the status line
-#: follow this long after the last of them. [ms]
+#: follow once no answer has come for this long, [ms]
 REST_DEBOUNCE_MS = 250
+#: or, during a long series, at least this often. [ms]
+REST_MAX_WAIT_MS = 1000
+#: The page's URL follows the parameters once they have not changed for URL_DEBOUNCE_MS,
+#: or at least this often while they keep changing. [ms]
+URL_MAX_WAIT_MS = 2000
+
+
+class Trailing:
+    """Call `fn` once a series of `poke()` calls has paused for `quiet_ms` (a trailing
+    debounce), and at least every `max_ms` while the series goes on.
+
+    For what follows a drag but is not what the drag is about (readouts, the URL):
+    each of their updates costs the browser a re-layout of the page, and during a drag
+    that time belongs to the five plots.  Uses the document's timeout callbacks, so
+    `fn` runs on the session's event loop.
+    """
+
+    def __init__(self, doc, fn, quiet_ms, max_ms):
+        self.doc, self.fn = doc, fn
+        self.quiet, self.max_wait = quiet_ms / 1000, max_ms / 1000
+        self.first = self.last = None  # first and last poke of the waiting series [s]
+        self.armed = False
+
+    @property
+    def waiting(self):
+        return self.first is not None
+
+    def poke(self):
+        now = time.monotonic()
+        if self.first is None:
+            self.first = now
+        self.last = now
+        if not self.armed:
+            self._arm(self.quiet)
+
+    def _arm(self, seconds):
+        self.armed = True
+        self.doc.add_timeout_callback(self._check, max(1, int(round(seconds * 1000))))
+
+    def _check(self):
+        self.armed = False
+        if self.first is None:
+            return
+        now = time.monotonic()
+        due = min(self.last + self.quiet, self.first + self.max_wait)
+        if now + 1e-3 < due:
+            self._arm(due - now)
+            return
+        self.first = self.last = None
+        self.fn()
 
 
 def label_of(name):
@@ -215,9 +274,13 @@ class Dashboard(pn.viewable.Viewer):
         self._first_done = False
         self._drawn = None  # (scenario, x_unit, extent, window) of the last frame
         self._zoom_pending = False
-        self._rest_pending, self._rest, self._rest_key, self._last_shown = False, None, None, 0.0
+        self._rest, self._rest_key, self._last_shown = None, None, 0.0
         self._busy_pending = self._busy_shown = False
-        self._url_pending = False
+        live = self.doc is not None and self.doc.session_context is not None
+        self._rest_timer = Trailing(self.doc, self._rest_later, REST_DEBOUNCE_MS,
+                                    REST_MAX_WAIT_MS) if live else None
+        self._url_timer = Trailing(self.doc, self._write_url, URL_DEBOUNCE_MS,
+                                   URL_MAX_WAIT_MS) if live else None
         self._setting_range = False
         self.plots = PanelSet()
         self._build_controls()
@@ -763,9 +826,9 @@ class Dashboard(pn.viewable.Viewer):
         """The overview strip, the Pearson readout and the status line of a shown frame.
 
         Now for a new run, scenario or unit, or outside a live session; during a
-        series of answers (a slider dragged) once REST_DEBOUNCE_MS have passed after
-        the last of them: each of them re-lays out the page in the browser, and the
-        five plots are what the drag is about.
+        series of answers (a slider dragged) once none has come for REST_DEBOUNCE_MS,
+        and at least every REST_MAX_WAIT_MS (`Trailing`): each of them re-lays out
+        the page in the browser, and the five plots are what the drag is about.
         """
         key = (fr["x_unit"], fr["extent"])
         pending = self._rest
@@ -775,16 +838,13 @@ class Dashboard(pn.viewable.Viewer):
         self._rest = (fr, overview, status)
         now = time.monotonic()
         series, self._last_shown = now - self._last_shown < REST_DEBOUNCE_MS / 1000, now
-        live = self.doc is not None and self.doc.session_context is not None
-        if not live or key != self._rest_key or not series:
+        if self._rest_timer is None or key != self._rest_key or not series:
             self._rest_key = key
             self._apply_rest()
-        elif not self._rest_pending:
-            self._rest_pending = True
-            self.doc.add_timeout_callback(self._rest_later, REST_DEBOUNCE_MS)
+        else:
+            self._rest_timer.poke()
 
     def _rest_later(self):
-        self._rest_pending = False
         with held(self.doc):
             self._apply_rest()
 
@@ -849,13 +909,10 @@ class Dashboard(pn.viewable.Viewer):
 
     # -- URL ------------------------------------------------------------------
     def _schedule_url(self, *events):
-        if self._url_pending or self.doc is None or self.doc.session_context is None:
-            return
-        self._url_pending = True
-        self.doc.add_timeout_callback(self._write_url, URL_DEBOUNCE_MS)
+        if self._url_timer is not None:
+            self._url_timer.poke()
 
     def _write_url(self):
-        self._url_pending = False
         loc = self._location
         if loc is None:
             return

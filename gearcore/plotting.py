@@ -402,6 +402,7 @@ class PanelSet:
                                       name="lines")
         self.refs = ColumnDataSource({k: [] for k in ["x", *names]}, name="refs")
         self._toggled = []  # (renderer, what it shows)
+        self._ref_item = None  # the legend's entry of the reference (still images only)
         tools = "xpan,xbox_zoom,xwheel_zoom,reset,save" if interactive else ""
         for k, (name, sym, unit, meaning) in enumerate(PANELS):
             last = k == len(PANELS) - 1
@@ -452,6 +453,10 @@ class PanelSet:
                 fig.add_layout(LabelSet(x="x", y="y", text="text", source=self.tooth_labels,
                                         text_font_size="9px", text_color="#777777",
                                         text_align="center"))
+            if name == "Kd" and not interactive:
+                # still images only: Bokeh's legend is made of page elements that it rebuilds
+                # on every redraw, which makes each redraw of the page's plots recompute the
+                # page's styles; the page says what grey means in the line under its plots
                 self._ref_item = LegendItem(label="reference (pinned)", renderers=[r_ref],
                                             visible=False)
                 legend = Legend(items=[LegendItem(label="current run", renderers=[r_line]),
@@ -545,7 +550,7 @@ class PanelSet:
             yr = self.figures[name].y_range
             yr.update(start=lo, end=hi)
         has_ref = bool(len(fr["refs"]["x"]))
-        if self._ref_item.visible != has_ref:
+        if self._ref_item is not None and self._ref_item.visible != has_ref:
             self._ref_item.visible = has_ref
         shown = {"ref": has_ref, "teeth": bool(len(fr["teeth"]["x"])),
                  "periods": bool(len(fr["periods"]["x"]))}
