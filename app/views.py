@@ -75,39 +75,56 @@ _BUSY_CSS = """
 .gc-bar > div { height: 6px; background: #1f4e9c; }
 """
 URL_DEBOUNCE_MS = 400
-#: Run in the page once it is ready.  Bokeh looks up CSS variables (``--bk-fill-color``
-#: and the like) for every fill, line and text it paints, with a getComputedStyle call
-#: that forces the browser to recompute the styles of the page after any change to it:
-#: tens of milliseconds per update of the five panels in a software-rendered browser.
-#: No stylesheet of this page (nor of Panel or Bokeh) sets such variables, so the
-#: lookup always answers "" and is turned off here; colours come from the figures.  The
-#: plots' base font size (another getComputedStyle, read for every text) is read once
-#: per plot, and a plot element's position stylesheet is written only when its text
-#: changes.
+#: Run in the page once it is ready: three changes to how Bokeh draws, each of which
+#: forced the (software-rendered) browser to recompute the styles of the whole page
+#: several times per redraw of the five panels.
+#:
+#: - Bokeh looks up CSS variables (``--bk-fill-color`` and the like) for every fill,
+#:   line and text it paints, with getComputedStyle.  No stylesheet of this page (nor of
+#:   Panel or Bokeh) sets such variables, so the lookup always answers "" and is turned
+#:   off; colours come from the figures.
+#: - The plots' base font size (another getComputedStyle, read for every text) is read
+#:   once per plot: the page's font size never changes, the plots' texts are sized in px.
+#: - Every plot element rewrites its position stylesheet on every redraw, and a
+#:   rewritten stylesheet makes the next text drawn on a canvas recompute the page's
+#:   styles: the same text is not written again, and a line's (empty) element is not
+#:   moved to its data's bounding box, which changes with every answer.
+#:
+#: Each change is tried on its own: should a later Bokeh name its internals otherwise,
+#: the page draws as Bokeh does, only slower.
 CSS_LOOKUP_OFF = """
-const V = Bokeh.require("core/visuals/visual").VisualProperties
-if (!V.prototype.__gearcore_css_off) {
-  V.prototype._get_css_value = function (name) { return "" }
-  V.prototype.__gearcore_css_off = true
-  // Each plot element rewrites its position stylesheet on every redraw, mostly with the
-  // same text; a stylesheet rewritten makes the next text drawn on a canvas recompute the
-  // page's styles (a few ms each, several times per redraw).  The same text is not written.
-  const S = Bokeh.require("core/dom").InlineStyleSheet.prototype
-  const update = S._update
-  S._update = function (css) {
-    if (this.el.textContent !== css) update.call(this, css)
+if (!window.__gearcore_draw_patched) {
+  window.__gearcore_draw_patched = true
+  const attempt = (what, fn) => {
+    try { fn() } catch (err) { console.warn(`gearcore: drawing as Bokeh does (${what}): ${err}`) }
   }
-  // the plots' base font size: read once per plot, not once per text painted.  Reading it
-  // is getComputedStyle, which after any change to the page (a status line) recomputes the
-  // page's styles; the page's font size never changes, and the plots' texts are sized in px.
-  const P = Bokeh.require("models/plots/plot_canvas").PlotView.prototype
-  const get = Object.getOwnPropertyDescriptor(P, "base_font_size").get
-  Object.defineProperty(P, "base_font_size", {
-    configurable: true,
-    get() {
-      if (this.__gc_bfs == null) this.__gc_bfs = get.call(this)
-      return this.__gc_bfs
-    },
+  attempt("CSS variables", () => {
+    const V = Bokeh.require("core/visuals/visual").VisualProperties.prototype
+    V._get_css_value = function (name) { return "" }
+  })
+  attempt("base font size", () => {
+    const P = Bokeh.require("models/plots/plot_canvas").PlotView.prototype
+    const get = Object.getOwnPropertyDescriptor(P, "base_font_size").get
+    Object.defineProperty(P, "base_font_size", {
+      configurable: true,
+      get() {
+        if (this.__gc_bfs == null) this.__gc_bfs = get.call(this)
+        return this.__gc_bfs
+      },
+    })
+  })
+  attempt("position stylesheets", () => {
+    const S = Bokeh.require("core/dom").InlineStyleSheet.prototype
+    const update = S._update
+    S._update = function (css) {
+      if (this.el.textContent !== css) update.call(this, css)
+    }
+    const G = Bokeh.require("models/renderers/glyph_renderer").GlyphRendererView.prototype
+    const position = G.update_position
+    G.update_position = function () {
+      // only a renderer with a context menu uses its element (none of the page's do)
+      if (this.model.context_menu != null) position.call(this)
+    }
   })
 }
 """

@@ -179,11 +179,18 @@ class Page:
         self.context = context
         self.page = context.new_page()
         self.errors = []
-        self.page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
+        self.warnings = []  # the page's own ("gearcore: ...")
+        self.page.on("console", self._console)
         self.page.on("pageerror", lambda e: self.errors.append(f"pageerror: {e}"))
         self.page.add_init_script(JS_HELPERS)
         self.page.goto(url)
         self.wait("gc.ready()", timeout=60_000)
+
+    def _console(self, m):
+        if m.type == "error":
+            self.errors.append(m.text)
+        elif m.type == "warning" and m.text.startswith("gearcore:"):
+            self.warnings.append(m.text)
 
     def js(self, expr, arg=None):
         return self.page.evaluate(f"(arg) => {expr}", arg)

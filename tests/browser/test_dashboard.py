@@ -46,6 +46,9 @@ def test_page_loads_with_five_plots_and_no_console_errors(open_page):
     # widgets come from GearboxParams: unit in the label, doc as the tooltip
     assert pg.js("gc.widget('gc-w-C_s').title") == "C_s [N m s/rad]"
     assert "coupling" in pg.page.locator(".gc-w-C_s").first.get_attribute("title")
+    # the page's changes to how Bokeh draws (app.views.CSS_LOOKUP_OFF) all took hold
+    pg.wait("window.__gearcore_draw_patched === true", timeout=10_000)
+    assert pg.warnings == []
 
 
 def test_moving_the_C_s_slider_changes_Da(open_page):
