@@ -9,8 +9,10 @@ signal), and, reported beside it, until the next frame has been painted:
 
 - the steady view, 30 changes (the live value, as while dragging);
 - the full run, 30 changes (value and release, as the full run waits for release);
-- the bare baseline, 30 changes of a one-line plot of 7,680 points (and, for
-  context, the same page with five such plots);
+- the bare baseline, 30 changes of a one-line plot of 7,680 points, a Panel page
+  with Panel's defaults (and, for context, the same page without Panel's 50 ms
+  server-side wait before a widget's watchers run, which the dashboard turns
+  off, and the same page with five such plots);
 - plot updates per second while the C_s slider is dragged continuously
   (a new value every animation frame for 5 s).
 
@@ -59,6 +61,8 @@ BARE_APP = textwrap.dedent('''
         figs.append(fig)
     slider = pn.widgets.FloatSlider(name="C_s", start=0, end=2000, value=50, step=1,
                                     css_classes=["gc-w-C_s"])
+    if pn.state.session_args.get("debounce", [b""])[0] == b"0":
+        slider._debounce = 0  # as the dashboard's widgets (context, not the baseline)
 
     def update(event):
         y = np.sin(2 * np.pi * 326.7 * t) * (1 + event.new / 2000)
@@ -212,6 +216,12 @@ def main(argv=None):
             series(page, ["bare-line"], 3, False)  # warm
             results["bare"] = stats(series(page, ["bare-line"], args.changes, False))
             page.close()
+            # context, not a target: the same page without Panel's 50 ms server-side wait
+            # between a widget value arriving and its watchers (the dashboard sets it to 0)
+            page = open_page(browser, bare_url + "?debounce=0", ["bare-line"])
+            series(page, ["bare-line"], 3, False)
+            results["bare0"] = stats(series(page, ["bare-line"], args.changes, False))
+            page.close()
             # context, not a target: five bare plots with nothing else
             page = open_page(browser, bare_url + "?n=5", FIVE)
             series(page, FIVE, 3, False)
@@ -259,12 +269,13 @@ def main(argv=None):
     print(f"slider change -> all five plots hold the new data (the targets), and -> the next "
           f"frame painted ({args.changes} changes each, {os.cpu_count()} cores)")
     print("             data held by all plots          next frame painted")
-    for name in ("steady", "full", "bare", "bare5"):
+    for name in ("steady", "full", "bare", "bare0", "bare5"):
         r = results[name]
         print(f"  {name:7s} p50 {r['p50_ms']:7.1f} ms  p95 {r['p95_ms']:7.1f} ms   "
               f"p50 {r['painted_p50_ms']:7.1f} ms  p95 {r['painted_p95_ms']:7.1f} ms")
     print(f"  steady p50 above the bare baseline: {over:+.1f} ms "
-          f"(bare5: five bare plots, for context)")
+          f"(for context: bare0, the bare page without Panel's 50 ms server-side wait, "
+          f"which the dashboard turns off; bare5, five bare plots)")
     print(f"  continuous drag: {d['updates']} updates in {d['seconds']:.1f} s = "
           f"{d['updates_per_s']:.1f} updates/s")
     for k, ok in checks.items():
