@@ -293,11 +293,10 @@ class Dashboard(pn.viewable.Viewer):
         self._zoom_pending = False
         self._rest, self._rest_key, self._last_shown = None, None, 0.0
         self._busy_pending = self._busy_shown = False
-        live = self.doc is not None and self.doc.session_context is not None
         self._rest_timer = Trailing(self.doc, self._rest_later, REST_DEBOUNCE_MS,
-                                    REST_MAX_WAIT_MS) if live else None
+                                    REST_MAX_WAIT_MS) if self.live else None
         self._url_timer = Trailing(self.doc, self._write_url, URL_DEBOUNCE_MS,
-                                   URL_MAX_WAIT_MS) if live else None
+                                   URL_MAX_WAIT_MS) if self.live else None
         self._setting_range = False
         self.plots = PanelSet()
         self._build_controls()
@@ -313,7 +312,7 @@ class Dashboard(pn.viewable.Viewer):
         self.state.param.watch(self._schedule_url, ["values", "scenario", "x_unit"])
         self.plots.x_range.on_change("start", self._on_range)
         self.plots.x_range.on_change("end", self._on_range)
-        if self.doc is not None and self.doc.session_context is not None:
+        if self.live:
             from bokeh.models import CustomJS
 
             self.doc.js_on_event("document_ready", CustomJS(code=CSS_LOOKUP_OFF))
@@ -322,7 +321,7 @@ class Dashboard(pn.viewable.Viewer):
         if query is None:
             query = {k: v[-1].decode("utf-8", "replace") if v else ""
                      for k, v in pn.state.session_args.items()}
-        if self.doc is not None and self.doc.session_context is not None:
+        if self.live:
             # Bokeh-model changes made before the page has connected would be lost:
             # read the link now, solve once the page is loaded.
             self.state.apply_query(query, request=False)
@@ -331,6 +330,12 @@ class Dashboard(pn.viewable.Viewer):
             self.doc.add_timeout_callback(self._first_request, FIRST_SOLVE_MS)
         else:
             self.state.apply_query(query)
+
+    @property
+    def live(self):
+        """True in a browser session (timers and next-tick callbacks exist); False in tests
+        that build the page without a server, where everything happens at once."""
+        return self.doc is not None and self.doc.session_context is not None
 
     # ------------------------------------------------------------------
     # worker <-> state (the runner calls back on the event loop, outside the
@@ -346,7 +351,7 @@ class Dashboard(pn.viewable.Viewer):
         self.runner.submit(req)
 
     def _on_doc(self, fn, *args):
-        if self.doc is not None and self.doc.session_context is not None:
+        if self.live:
             self.doc.add_next_tick_callback(partial(fn, *args))
         else:
             fn(*args)
@@ -760,8 +765,7 @@ class Dashboard(pn.viewable.Viewer):
         BUSY_SHOW_MS (an answer within a blink, or a drag's stream of them, never flickers
         it: each flip re-lays out the page in the browser)."""
         s = self.state
-        live = self.doc is not None and self.doc.session_context is not None
-        if s.busy and live and not self._busy_shown:
+        if s.busy and self.live and not self._busy_shown:
             if not self._busy_pending:
                 self._busy_pending = True
                 self.doc.add_timeout_callback(self._busy_show, BUSY_SHOW_MS)
@@ -905,7 +909,7 @@ class Dashboard(pn.viewable.Viewer):
         if self._setting_range or self._zoom_pending:
             return
         self._zoom_pending = True
-        if self.doc is not None and self.doc.session_context is not None:
+        if self.live:
             self.doc.add_timeout_callback(self._refine, ZOOM_DEBOUNCE_MS)
         else:
             self._refine()

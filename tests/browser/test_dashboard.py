@@ -30,6 +30,13 @@ def drag_slider(pg, cls, fraction, steps=12):
     page.mouse.up()
 
 
+def drag_C_s_and_wait_for_Da(pg, fraction):
+    """Drag the C_s slider to `fraction` of its track and wait until Δa's data changes."""
+    before = pg.fingerprint("Da")
+    drag_slider(pg, "gc-w-C_s", fraction)
+    pg.wait_changed(before, "Da")
+
+
 def choose_fault(pg, label):
     pg.page.locator(".gc-fault-kind select").select_option(label=label)
 
@@ -53,9 +60,7 @@ def test_page_loads_with_five_plots_and_no_console_errors(open_page):
 
 def test_moving_the_C_s_slider_changes_Da(open_page):
     pg = open_page()
-    before = pg.fingerprint("Da")
-    drag_slider(pg, "gc-w-C_s", 0.0)
-    pg.wait_changed(before, "Da")
+    drag_C_s_and_wait_for_Da(pg, 0.0)
     pg.wait("gc.widget('gc-w-C_s').value === 0")
 
 
@@ -201,9 +206,7 @@ def test_pin_as_reference_overlays_the_run_in_grey_until_cleared(open_page):
     assert pg.js("gc.src('refs').data.x.length") == 0
     pg.page.locator(".gc-pin button").first.click()
     pg.wait("gc.src('refs').data.x.length === 7680")
-    before = pg.fingerprint("Da")
-    drag_slider(pg, "gc-w-C_s", 0.0)
-    pg.wait_changed(before, "Da")
+    drag_C_s_and_wait_for_Da(pg, 0.0)
     # the grey curve is still the pinned run, the blue one the new run
     assert pg.js("gc.src('refs').data.Kd.length") == 7680
     assert pg.js("(() => { const a = gc.src('refs').data.Da, b = gc.src('lines').data.Da;"
@@ -249,18 +252,14 @@ def test_uploading_a_file_of_several_mb_gives_a_message_and_the_page_stays_usabl
     pg.page.wait_for_function("(el) => el.textContent.includes('Maximum file size is 1 MB')",
                               arg=status.element_handle(), timeout=10_000)
     assert "too large" in status.inner_text()
-    before = pg.fingerprint("Da")
-    drag_slider(pg, "gc-w-C_s", 0.0)  # the page still draws
-    pg.wait_changed(before, "Da")
+    drag_C_s_and_wait_for_Da(pg, 0.0)  # the page still draws
     pg.wait("gc.widget('gc-w-C_s').value === 0")
     # a page that skips the browser's check: the server drops the file after its limit
     pg.js("gc.model('gc-load').max_file_size = null")
     upload(pg, "gc-load", "big2.json", b'{"C_s": 10' + b" " * 1_500_000 + b"}")
     msg = pg.wait_message("big2.json")
     assert str(MAX_PARAMS_FILE_BYTES) in msg and "Nothing was changed" in msg
-    shown = pg.fingerprint("Da")
-    drag_slider(pg, "gc-w-C_s", 0.5)
-    pg.wait_changed(shown, "Da")
+    drag_C_s_and_wait_for_Da(pg, 0.5)
 
 
 def test_sweep_tab_loads_a_sweep_file_and_refuses_a_bad_or_large_one(open_page):
@@ -294,9 +293,7 @@ def test_sweep_tab_loads_a_sweep_file_and_refuses_a_bad_or_large_one(open_page):
     pg.page.locator(".gc-sweep-load .filepond--item").first.wait_for(state="detached",
                                                                       timeout=10_000)
     pg.page.get_by_text("Force and acceleration", exact=True).first.click()
-    before = pg.fingerprint("Da")
-    drag_slider(pg, "gc-w-C_s", 0.0)  # the page still draws
-    pg.wait_changed(before, "Da")
+    drag_C_s_and_wait_for_Da(pg, 0.0)  # the page still draws
 
 
 def test_parameters_and_data_downloads(open_page, tmp_path):
@@ -346,9 +343,7 @@ def test_diagnostics_tab_shows_the_average_and_indicators_of_the_current_gearbox
     assert pg.js("gc.src('diag-average').data.tsa.length") > 100
     # back to the plots: the five panels are still live
     pg.page.get_by_text("Force and acceleration", exact=True).first.click()
-    before = pg.fingerprint("Da")
-    drag_slider(pg, "gc-w-C_s", 0.5)
-    pg.wait_changed(before, "Da")
+    drag_C_s_and_wait_for_Da(pg, 0.5)
 
 
 def test_lessons_load_the_figure_presets_in_order_and_outline_the_plot_that_matters(open_page):
