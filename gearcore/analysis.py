@@ -10,13 +10,18 @@ functions take plain arguments and run in the dashboard's worker processes
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
 from .cepstrum import rahmonic_values, real_cepstrum
 from .envelope import envelope_spectrum, fast_kurtogram
-from .runup import (campbell_crossings, frame_speeds, order_map, speed_from_angle, speed_map,
-                    spectrogram)
+from .indicators import diagnose
+from .params import GearboxParams
+from .runup import (campbell_crossings, frame_speeds, order_map, spectrogram, speed_from_angle,
+                    speed_map)
+from .signals import measure, shaft_angle
+from .simulate import simulate
 
 __all__ = ["diagnose_job", "diagnose_views_job", "envelope_view", "cepstrum_view", "runup_views", "runup_job",
            "DEFAULT_HARMONICS", "RUNUP_NPERSEG", "RUNUP_HOP", "MAP_NPERSEG", "MAP_HOP"]
@@ -35,8 +40,6 @@ MAP_HOP = 32
 
 def diagnose_job(params, revolutions, snr_db, seed, shaft):
     """`gearcore.indicators.diagnose` with a healthy baseline, from plain arguments."""
-    from .indicators import diagnose
-    from .params import GearboxParams
 
     return diagnose(GearboxParams.from_dict(params), revolutions=revolutions, snr_db=snr_db,
                     seed=seed, shaft=shaft, baseline=True)
@@ -214,11 +217,6 @@ def runup_job(params, snr_db=20.0, seed=0, harmonics=DEFAULT_HARMONICS, f_max=No
         mean over MAP_NPERSEG samples about each sample), ``samples``,
         ``seconds`` (the time the views took, solve and signal excluded).
     """
-    import time
-
-    from .params import GearboxParams
-    from .signals import measure, shaft_angle
-    from .simulate import simulate
 
     p = GearboxParams.from_dict(params)
     r = simulate(p, "full")

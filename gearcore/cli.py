@@ -19,13 +19,32 @@ import argparse
 import contextlib
 import json
 import math
+import multiprocessing as mp
+import os
 import sys
+import tempfile
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
+import numpy as np
 import param
 
-from .params import PRESETS, GearboxParams, _short, json_loads, preset, presets
+from . import fit as F
+from . import lessons
+from .analysis import cepstrum_view, envelope_view
+from .dataset import dataset, load_spec
+from .indicators import diagnose
+from .measurement import analyse, load_measurement
+from .modal import modes
+from .figures import FIGURE_PRESETS
+from .params import GearboxParams, PRESETS, _short, json_loads, preset, presets
 from .result import _jsonable
+from .runup import campbell_crossings
+from .simulate import SimulationError, simulate
+from .sweep import MAX_REVOLUTIONS, MAX_SWEEP_RUNS, _warm, default_start_method, sweep
 
 EXIT_BAD_INPUT = 2
 EXIT_SOLVER = 3
@@ -170,8 +189,6 @@ def make_parser():
 
 
 def _cmd_simulate(args, out):
-    from .simulate import simulate
-
     p = build_params(args)
     scenario = args.scenario
     if scenario is None:
@@ -199,8 +216,6 @@ def _cmd_simulate(args, out):
 
 
 def _cmd_modes(args, out):
-    from .modal import modes
-
     m = modes(build_params(args))
     if args.json:
         out.write(json.dumps(m.to_dict(), indent=2) + "\n")
@@ -227,10 +242,6 @@ def _cmd_presets(args, out):
 # --- diagnose, sweep, dataset ------------------------------------------------
 
 def _cmd_diagnose(args, out):
-    from .indicators import diagnose
-
-    from .sweep import MAX_REVOLUTIONS
-
     if not 1 <= args.revolutions <= MAX_REVOLUTIONS:
         raise BadInput(f"--revolutions = {args.revolutions}; allowed: an integer from 1 to "
                        f"{MAX_REVOLUTIONS}.")
@@ -288,7 +299,6 @@ def _band(text):
 
 def _analysis_doc(d, args):
     """The limits, their status, and (if asked) the envelope and cepstrum of a diagnosis."""
-    from .analysis import cepstrum_view, envelope_view
 
     doc = {"limits": d.limits(), "status": d.status()}
     m = d.measurement
@@ -329,10 +339,6 @@ def _write_analysis(doc, out):
 
 def _cmd_campbell(args, out):
     """gearcore campbell: mesh-harmonic crossings of the natural frequencies (gearcore.runup)."""
-    import math
-
-    from .modal import modes
-    from .runup import campbell_crossings
 
     if not 1 <= args.orders <= 1000:
         raise BadInput(f"--orders must be an integer 1 to 1000, not {args.orders}.")
@@ -358,10 +364,6 @@ def _cmd_campbell(args, out):
 
 
 def _grid_values(item):
-    import numpy as np
-
-    from .sweep import MAX_SWEEP_RUNS
-
     if "=" not in item:
         raise BadInput(f"--grid expects NAME=V1,V2,..., not {_short(item)}.")
     name, text = (part.strip() for part in item.split("=", 1))
@@ -389,8 +391,6 @@ def _grid_values(item):
 
 def _check_out_file(out, suffix):
     """--out names a file that can be written (checked before any run)."""
-    import os
-    import tempfile
 
     path = Path(out)
     if not str(out).lower().endswith(suffix):
@@ -419,10 +419,6 @@ def _check_number(option, value, lo=None, integer=False, allow_none=False):
 
 
 def _cmd_sweep(args, out):
-    from .sweep import sweep
-
-    from .sweep import MAX_REVOLUTIONS, MAX_SWEEP_RUNS
-
     # every option checked before the first run
     base = build_params(args)
     grid = dict(_grid_values(item) for item in args.grid)
@@ -465,12 +461,6 @@ def _check_workers(workers):
 
 
 def _cmd_dataset(args, out):
-    from collections import Counter
-
-    from .dataset import dataset
-
-    from .dataset import load_spec
-
     spec = load_spec(Path(args.spec))  # read and checked (size, type, nesting) before any run
     out_dir = Path(args.out)
     if out_dir.exists() and not out_dir.is_dir():
@@ -498,7 +488,6 @@ def _cmd_dataset(args, out):
 
 def _cmd_render(args, out):
     """gearcore render: a figure preset's panels as PNG (gearcore.render)."""
-    from .paper import FIGURE_PRESETS
 
     if args.all == (args.preset is not None):
         raise BadInput("render needs either --preset NAME (with --out FILE.png) or --all "
@@ -527,8 +516,6 @@ def _cmd_render(args, out):
         raise BadInput(f"render needs bokeh and selenium ({exc.name} is missing): "
                        "pip install 'gearcore[app]' selenium.") from None
     from selenium.common.exceptions import WebDriverException
-
-    from .simulate import SimulationError
 
     try:
         if args.preset is not None:
@@ -581,19 +568,6 @@ def _add_fit_parser(sub):
 
 
 def _cmd_fit(args, out):
-    import math
-    import multiprocessing as mp
-    import time
-    from concurrent.futures import ProcessPoolExecutor
-
-    import numpy as np
-    from concurrent.futures.process import BrokenProcessPool
-
-    from . import fit as F
-    from .measurement import analyse, load_measurement
-    from .simulate import SimulationError
-    from .sweep import _warm, default_start_method
-
     err = sys.stderr
     if not 0 <= args.workers <= 64:
         raise BadInput(f"--workers must be 0 to 64, not {args.workers}.")
@@ -671,8 +645,6 @@ class _LessonsRefused(Exception):
 
 
 def _cmd_lessons(args, out):
-    from . import lessons
-
     if args.check is None:
         ls = lessons.default_lessons()
         for lesson in ls:
@@ -694,7 +666,6 @@ def _cmd_lessons(args, out):
 
 def main(argv=None, out=None, err=None):
     """Entry point of the ``gearcore`` command; returns the exit code."""
-    from .simulate import SimulationError
 
     out = sys.stdout if out is None else out
     err = sys.stderr if err is None else err

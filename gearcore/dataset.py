@@ -42,13 +42,18 @@ import copy
 import hashlib
 import json
 import math
-import os
-import uuid
 from pathlib import Path
 
 import numpy as np
 
-from .params import _short
+from .indicators import INDICATORS, condition_indicators, run_length
+from .params import GearboxParams, _short, json_loads, preset, read_text_file
+from .signals import DEFAULT_TONES, Housing, measure
+from .simulate import SimulationError, simulate
+from .sweep import run_points
+from .table import (concat_tables, existing_tables, order_rows, param_type, parts_dir,
+                    pyarrow_modules, remove_parts, write_atomic, write_part)
+from .tsa import average
 
 __all__ = ["DEFAULT_SPEC", "FAULT_LABELS", "load_spec", "draw_example", "evaluate_example",
            "dataset", "dataset_columns"]
@@ -123,8 +128,6 @@ def _depth(v, limit, d=0):
 
 def load_spec(spec):
     """A complete, checked spec from a dict, JSON text or a JSON file path."""
-    from .params import json_loads, read_text_file
-
     if isinstance(spec, Path) or (isinstance(spec, str) and not spec.lstrip().startswith("{")):
         spec = read_text_file(spec, MAX_SPEC_BYTES, f"Spec file {str(spec)!r}")
     if isinstance(spec, str):
@@ -163,8 +166,6 @@ def load_spec(spec):
         raise ValueError(f"Spec 'faults' = {_short(w)}; allowed: weights for {', '.join(FAULT_LABELS)}.")
     if any(not (isinstance(v, (int, float)) and v >= 0) for v in w.values()) or sum(w.values()) <= 0:
         raise ValueError("Spec 'faults': weights must be >= 0 with a positive sum.")
-    from .params import GearboxParams
-
     base = _base_values(full["base"])
     for name, v in full["operating"].items():
         if name not in GearboxParams.names() or name in ("faults", "seed"):
@@ -200,8 +201,6 @@ def load_spec(spec):
 
 
 def _base_values(base):
-    from .params import GearboxParams, preset
-
     if isinstance(base, str):
         return preset(base).to_dict()
     if isinstance(base, dict):
@@ -224,9 +223,6 @@ def _draw(rng, v):
 
 def draw_example(spec, i):
     """Labels, parameters and signal settings of example `i` of a checked spec."""
-    from .indicators import run_length
-    from .params import GearboxParams
-
     rng = np.random.default_rng([spec["seed"], i])
     values = _base_values(spec["base"])
     for name, v in spec["operating"].items():
@@ -267,8 +263,6 @@ def draw_example(spec, i):
 
 def dataset_columns(spec):
     """(name, kind) of every column of the dataset table, in order."""
-    from .indicators import INDICATORS
-
     cols = [("example", "int"), ("example_id", "str"), ("label", "str"), ("fault_tooth", "int"),
             ("stiffness_factor", "float"), ("pit_depth_um", "float"), ("pit_start", "float"),
             ("pit_end", "float")]
@@ -293,12 +287,10 @@ def _resample(x, M):
 
 
 def evaluate_example(values, common):
-    """Run one example: (metrics dict, status) as the sweep workers expect."""
-    from .indicators import condition_indicators
-    from .signals import DEFAULT_TONES, Housing, measure
-    from .simulate import SimulationError, simulate
-    from .tsa import average
+    """Run one example: (metrics dict, status), the function `dataset` runs for each row.
 
+    `common` holds ``shaft``, ``revolutions``, ``samples_per_rev`` and ``max_seconds``.
+    """
     params = {k: v for k, v in values.items() if not k.startswith("_")}
     out = {"N": math.nan, "f_mesh": math.nan, "n_op_rpm": math.nan, "tsa": None, "tsa_clean": None}
     try:
@@ -320,10 +312,7 @@ def evaluate_example(values, common):
 
 
 def _table(rows, spec, infos, values_by_index):
-    import pyarrow as pa
-
-    from .indicators import INDICATORS
-    from .sweep import _param_type
+    pa, _ = pyarrow_modules()
 
     cols = dataset_columns(spec)
     data = {n: [] for n, _ in cols}
@@ -348,7 +337,7 @@ def _table(rows, spec, infos, values_by_index):
                                          sort_keys=True))
     kinds = {"int": pa.int64(), "str": pa.string(), "float": pa.float64(),
              "list": pa.list_(pa.float32())}
-    fields = [pa.field(n, _param_type(n) if kind == "param" else kinds[kind]) for n, kind in cols]
+    fields = [pa.field(n, param_type(n) if kind == "param" else kinds[kind]) for n, kind in cols]
     return pa.table(data, schema=pa.schema(fields))
 
 
@@ -372,8 +361,6 @@ def dataset(spec, out_dir, *, workers=None, dask=None, start_method=None, resume
     pyarrow.Table
         The dataset, one row per example, in example order.
     """
-    from .sweep import _concat, _existing, _order, _parts_dir, _write_atomic, run_points
-
     spec = load_spec(spec)
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
@@ -393,36 +380,26 @@ def dataset(spec, out_dir, *, workers=None, dask=None, start_method=None, resume
         ids.append(pid)
         task = {**values, "_snr_db": info["snr_db"], "_random_level": info["random_level"]}
         todo_all.append((i, pid, task))
-    previous = _concat(_existing(out)) if resume else None
+    previous = concat_tables(existing_tables(out)) if resume else None
     done = set() if previous is None else set(previous.column("example_id").to_pylist())
     todo = [t for t in todo_all if t[1] not in done]
-    common = {"task": "dataset", "shaft": spec["shaft"], "revolutions": spec["revolutions"],
-              "samples_per_rev": spec["samples_per_rev"], "max_seconds": max_seconds,
-              "scenario": "steady", "signal": None, "indicators": True}
-    parts = _parts_dir(out)
-    parts.mkdir(parents=True, exist_ok=True)
+    common = {"shaft": spec["shaft"], "revolutions": spec["revolutions"],
+              "samples_per_rev": spec["samples_per_rev"], "max_seconds": max_seconds}
+    parts_dir(out).mkdir(parents=True, exist_ok=True)
     new = []
 
     def on_done(rows):
         t = _table(rows, spec, infos, values_by_index)
         new.append(t)
-        _write_atomic(t, parts / f"part-{uuid.uuid4().hex}.parquet")
+        write_part(t, out)
 
-    run_points(todo, common, workers=workers, dask=dask, start_method=start_method,
+    run_points(todo, evaluate_example, common, workers=workers, dask=dask, start_method=start_method,
                on_done=on_done, progress=progress, label="dataset")
-    merged = _concat(([] if previous is None else [previous]) + new)
+    merged = concat_tables(([] if previous is None else [previous]) + new)
     if merged is None:
         merged = _table([], spec, infos, values_by_index)
-    merged = merged.rename_columns(["point_id" if c == "example_id" else c
-                                    for c in merged.column_names])
-    merged, n = _order(merged, ids)
-    merged = merged.rename_columns(["example_id" if c == "point_id" else c
-                                    for c in merged.column_names]).slice(0, n)
-    _write_atomic(merged, out)
-    for f in parts.glob("part-*.parquet"):
-        f.unlink()
-    try:
-        os.rmdir(parts)
-    except OSError:
-        pass
+    merged, n = order_rows(merged, ids, id_column="example_id")
+    merged = merged.slice(0, n)
+    write_atomic(merged, out)
+    remove_parts(out)
     return merged

@@ -58,8 +58,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
+from scipy.optimize import least_squares
+from scipy.stats import chi2 as chi2_dist
+
+from .measurement import Record, analyse, load_measurement
+from .params import GearboxParams
+from .signals import shaft_angle
+from .simulate import derived, simulate
+from .tsa import synchronous_average
 
 __all__ = [
     "CRACK_FACTORS", "PIT_DEPTHS_UM", "DEFAULT_ALPHA", "FitError", "candidate_faults", "fault_list",
@@ -130,9 +139,6 @@ def model_spectrum(params, faults, n_orders, revolutions=MODEL_REVOLUTIONS, max_
     average is `gearcore.tsa.synchronous_average` on them.  Raises
     `gearcore.simulate.SimulationError` if the solver stops.
     """
-    from .signals import shaft_angle
-    from .simulate import simulate
-    from .tsa import synchronous_average
 
     p = _model_params(params, faults, revolutions)
     r = simulate(p, "steady", max_seconds=max_seconds)
@@ -319,7 +325,6 @@ def refine_severity(comparison, params, family, tooth, start, lo, hi, max_second
     dict
         severity, sd, T, nfev.
     """
-    from scipy.optimize import least_squares
 
     n = comparison.n_max
     cache = {}
@@ -347,16 +352,12 @@ def refine_severity(comparison, params, family, tooth, start, lo, hi, max_second
 
 def model_speed_rpm(params):
     """The model's steady operating speed of the pinion (MODEL.md 10). [rpm]"""
-    from types import SimpleNamespace
-
-    from .simulate import derived
 
     return float(derived(SimpleNamespace(**params))["n_op_rpm"])
 
 
 def check_params(params):
     """The gearbox as a plain dict, without faults; FitError on a gearbox that has faults."""
-    from .params import GearboxParams
 
     if isinstance(params, GearboxParams):
         d = params.to_dict()
@@ -399,7 +400,6 @@ def fit_record(measured, params, baseline=None, *, alpha=DEFAULT_ALPHA, map_fn=N
     -------
     FitResult
     """
-    from scipy.stats import chi2 as chi2_dist
 
     if not (isinstance(alpha, float) and 0 < alpha < 0.5):
         raise FitError(f"--alpha = {alpha!r}; allowed: 0 < alpha < 0.5.")
@@ -512,7 +512,6 @@ def fit(measurement, params, baseline=None, *, channels=None, scale=1.0, rpm=Non
     Raises `gearcore.measurement.MeasurementError` / `FitError` on bad input and
     `gearcore.simulate.SimulationError` if the solver fails.
     """
-    from .measurement import Record, analyse, load_measurement
 
     p = check_params(params)
     z1 = int(p["z1"])

@@ -64,8 +64,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .envelope import band_analytic
+from .params import GearboxParams
+from .signals import DEFAULT_TONES, Housing, measure, shaft_teeth
+from .simulate import simulate
 from .spectra import order_amplitudes, order_spectrum
-from .tsa import (DEFAULT_SHAFT_HARMONICS, _keep, difference_mask, mesh_harmonics,
+from .tsa import (DEFAULT_SHAFT_HARMONICS, _keep, average, difference_mask, mesh_harmonics,
                   regular_mask, residual_signal)
 
 __all__ = [
@@ -293,7 +297,6 @@ def envelope(x, mesh_order, half_band=None):
     half_band : int, optional
         B; default (z - 1)//2. [-]
     """
-    from .envelope import band_analytic
 
     x = np.asarray(x, dtype=float)
     M = x.size
@@ -396,7 +399,6 @@ def run_length(params, revolutions, shaft="pinion", tach_shaft="pinion"):
     (revolutions + 1) revolutions of the averaged shaft plus one of the
     tachometer's shaft and one mesh period: the record starts at any angle.
     """
-    from .signals import shaft_teeth
 
     return (int(revolutions) + 1) * shaft_teeth(params, shaft) + shaft_teeth(params, tach_shaft) + 1
 
@@ -462,10 +464,6 @@ def diagnose(params=None, *, revolutions=10, snr_db=20.0, seed=0, shaft="pinion"
     -------
     Diagnosis
     """
-    from .params import GearboxParams
-    from .signals import DEFAULT_TONES, Housing, measure
-    from .simulate import simulate
-    from .tsa import average
 
     if params is None:
         p = GearboxParams() if result is None else result.params

@@ -59,6 +59,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .mesh import tooth_errors
+from .modal import geometry
+
 __all__ = ["KvInputs", "inputs_from_params", "cv_coefficients", "kv_method_b", "dynamic_factor",
            "resonance_speed_rpm"]
 
@@ -109,8 +112,6 @@ def inputs_from_params(p, face_width_mm=None, K_A=1.0, f_pb_um=None, f_f_um=None
     C_a_um : float
         Tip relief. [um]
     """
-    from .mesh import tooth_errors
-    from .modal import geometry
 
     r1, r2, _, _ = geometry(p)
     alpha = math.radians(p.pressure_angle_deg)

@@ -22,6 +22,7 @@ Every value is checked here, so the dashboard can trust a `Lessons`.
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from dataclasses import dataclass
@@ -30,6 +31,11 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+
+from . import paper
+from .mesh import tooth_error
+from .params import GearboxParams, PRESETS, preset
+from .simulate import pack
 
 __all__ = ["Problem", "LessonsFileError", "Lessons", "check_text", "check_file", "load_text",
            "load_file", "default_lessons", "measure", "measure_label", "judge", "DIRECTIONS",
@@ -181,7 +187,6 @@ class _Checker:
 
     def params(self, node, what, preset_name):
         """Parameter changes: each name and value checked by GearboxParams."""
-        from .params import GearboxParams, preset
 
         m = self.mapping(node, what, [], list(GearboxParams.names()))
         if m is None:
@@ -208,8 +213,6 @@ def _cut(text, n=40):
 
 
 def _close(key, allowed):
-    import difflib
-
     near = difflib.get_close_matches(str(key), list(allowed), n=1)
     return f" (did you mean '{near[0]}'?)" if near else ""
 
@@ -221,8 +224,6 @@ _TASK = (["question", "measure", "predict"], ["change", "explain"])
 
 
 def _check_lesson(c, node, seen):
-    from .params import PRESETS
-
     m = c.mapping(node, "a lesson", *_LESSON)
     if m is None:
         return None
@@ -573,7 +574,6 @@ def default_lessons():
 
 def lesson_params(lesson):
     """The GearboxParams a lesson loads: its preset with its own changes."""
-    from .params import preset
 
     return preset(lesson["preset"], **lesson["params"])
 
@@ -635,7 +635,6 @@ def measure(spec, result, reference=None):
         no local fault, else around one pass of the faulty tooth
         (`gearcore.paper.fault_extent`, the measure docs/paper.md uses).
     """
-    from . import paper
 
     kind = spec["kind"]
     if kind == "pearson":
@@ -708,8 +707,6 @@ def error_function_revolution(params, n=48, first_tooth=0):
     teeth : ndarray
         The tooth pair in mesh at each x.
     """
-    from .mesh import tooth_error
-    from .simulate import pack
 
     _, e, _, pits = pack(params, "steady")
     z1 = int(params.z1)

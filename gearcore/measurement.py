@@ -27,12 +27,23 @@ line that says what is wrong and what is allowed.
 
 from __future__ import annotations
 
+import csv
 import math
 import os
+import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.io import wavfile
+
+from .indicators import condition_indicators
+from .params import GearboxParams
+from .result import Result, SIGNALS
+from .signals import housing_response, measure, shaft_angle, tachometer
+from .simulate import simulate
+from .tsa import cubic_spline, difference_signal, residual_signal, synchronous_average
 
 __all__ = [
     "MeasurementError", "FORMATS", "MAX_FILE_BYTES", "Table", "read_table", "parse_channels",
@@ -112,8 +123,6 @@ def _split_time(names, cols, fs, where):
 
 
 def _read_wav(path, fs):
-    from scipy.io import wavfile
-
     try:
         rate, x = wavfile.read(path, mmap=False)
     except (ValueError, EOFError, OSError) as exc:
@@ -128,8 +137,6 @@ def _read_wav(path, fs):
 
 
 def _read_csv(path, fs):
-    import csv
-
     try:
         with open(path, newline="", encoding="utf-8") as fh:
             head = fh.readline()
@@ -161,8 +168,6 @@ def _is_number(s):
 
 
 def _read_npz(path, fs):
-    import zipfile
-
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: np.asarray(z[k]) for k in z.files}
@@ -643,8 +648,6 @@ def analyse(record, z1, tach_offset_teeth=0.0, samples_per_rev=None):
     -------
     MeasuredAverage
     """
-    from .indicators import condition_indicators
-    from .tsa import difference_signal, residual_signal, synchronous_average
 
     check_record(record, z1)
     if not math.isfinite(tach_offset_teeth):
@@ -698,8 +701,6 @@ def write_table(path, fs, channels, wav_dtype="float32"):
     suffix = path.suffix.lower()
     factor = 1.0
     if suffix == ".wav":
-        from scipy.io import wavfile
-
         x = np.stack(cols, axis=1)
         if wav_dtype in ("int16", "int32"):
             info = np.iinfo(wav_dtype)
@@ -771,9 +772,6 @@ def speed_drift(result, drift=0.01, fs=None):
     -------
     gearcore.Result
     """
-    from .result import Result, SIGNALS
-    from .signals import shaft_angle
-    from .tsa import cubic_spline
 
     t = np.asarray(result.t, dtype=float)
     phi = shaft_angle(result, "pinion")
@@ -842,10 +840,6 @@ def synthetic_record(params, revolutions=25, *, fs=25600.0, path=((2300.0, 0.06)
     dict
         "fs" [Hz], "accel" [m/s^2], "tach" [V], "result" (the drifted run).
     """
-    from .params import GearboxParams
-    from .result import Result
-    from .signals import housing_response, measure, shaft_angle, tachometer
-    from .simulate import simulate
 
     p = params if isinstance(params, GearboxParams) else GearboxParams.from_dict(dict(params))
     z1 = p.z1
@@ -912,7 +906,6 @@ def analyse_bytes(name, data, z1, *, channels=None, scale=1.0, rpm=None, pulses_
         "edges" (the first `max_edges` revolution marks [s]), "n_edges", "fs", "source",
         "speed_rpm", "speed_drift", "speed_source", "duration_s".
     """
-    import tempfile
 
     suffix = Path(str(name)).suffix.lower()
     if suffix not in _READERS:

@@ -6,13 +6,14 @@ share of its total strain energy; its frequency f_n and period T_n = 1/f_n set
 the resonance ratio N = f_mesh/f_n.
 """
 
-from dataclasses import dataclass, field
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .mesh import mean_stiffness
 from .motor import operating_speed
+from .params import GearboxParams
 
 __all__ = ["Modes", "modes", "stiffness_matrix", "natural_frequencies", "geometry"]
 
@@ -124,7 +125,6 @@ def modes(params=None, **overrides):
     -------
     Modes
     """
-    from .params import GearboxParams
 
     p = GearboxParams() if params is None else params
     if overrides:

@@ -15,14 +15,19 @@ the object as it was.
 from __future__ import annotations
 
 import copy
+import difflib
 import json
 import math
 import numbers
+import os
 import reprlib
+import stat
 from pathlib import Path
 
 import numpy as np
 import param
+
+from .figures import FIGURE_PRESETS
 
 __all__ = [
     "GearboxParams",
@@ -443,8 +448,6 @@ class GearboxParams(param.Parameterized):
 
 
 def _unknown_message(key):
-    import difflib
-
     names = GearboxParams.names()
     key = str(key)
     close = difflib.get_close_matches(key[:100], names, n=1)
@@ -468,8 +471,6 @@ def read_text_file(path, max_bytes, what):
     reading it never runs on; a file whose size on disk says 0 (``/proc``) is
     read only up to the limit.  `what` names the file in the messages.
     """
-    import os
-    import stat
 
     path = Path(path)
     try:
@@ -611,7 +612,10 @@ def check_conditions(v):
 # ---------------------------------------------------------------------------
 # Named parameter sets (MODEL.md section 13)
 # ---------------------------------------------------------------------------
-#: name -> {"doc": one line, "scenario": default scenario, "params": changes from the defaults}
+#: The named parameter sets: name -> {"doc": one line, "scenario": the default scenario,
+#: "params": changes from the defaults}.  "default" and "chaari2012" are defined here;
+#: the paper's figures follow, each entry the very mapping of `gearcore.figures.FIGURE_PRESETS`
+#: (which adds the panels to draw).  `preset` looks a name up; `presets` lists them.
 PRESETS = {
     "default": {
         "doc": "Industrial 200 kW, 1000 rpm drive, healthy gear, under resonance (MODEL.md 13).",
@@ -629,17 +633,8 @@ PRESETS = {
             "n_sync_rpm": 1500.0, "n_rated_rpm": 1470.0, "M_rated": 13.0, "breakdown_ratio": 2.46,
         },
     },
+    **FIGURE_PRESETS,
 }
-
-
-def _add_figure_presets():
-    from .paper import FIGURE_PRESETS
-
-    for name, entry in FIGURE_PRESETS.items():
-        PRESETS.setdefault(name, entry)
-
-
-_add_figure_presets()
 
 
 def presets():

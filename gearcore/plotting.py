@@ -21,15 +21,21 @@ bokeh is an optional dependency of gearcore: only this module imports it, and
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import shutil
 
 import numpy as np
-from numba import njit
 from bokeh.core.properties import value
+from bokeh.io import export_png
 from bokeh.layouts import column, gridplot
-from bokeh.models import (ColumnDataSource, Div, HoverTool, LabelSet, Legend, LegendItem, Line,
-                          CustomJS, Range1d, RangeTool, Segment, VSpan, WheelZoomTool)
+from bokeh.models import (ColumnDataSource, CustomJS, Div, HoverTool, LabelSet, Legend, LegendItem,
+                          Line, Range1d, RangeTool, Segment, VSpan, WheelZoomTool)
 from bokeh.plotting import figure
+from numba import njit
+
+from .params import GearboxParams
 
 __all__ = [
     "PANELS", "X_UNITS", "PERIOD_NAMES", "FULL_RESOLUTION_LIMIT", "POINTS_PER_WINDOW",
@@ -889,7 +895,6 @@ def _set(source, data, limit=2000):
 
 def caption_text(meta, params, scenario=None):
     """One paragraph naming every parameter (changed ones marked with *) and the key results."""
-    from .params import GearboxParams
 
     parts = []
     for name in GearboxParams.names():
@@ -902,8 +907,6 @@ def caption_text(meta, params, scenario=None):
         if isinstance(v, float):
             vs = f"{v:.6g}"
         elif isinstance(v, list):
-            import json
-
             vs = json.dumps(v) if v else "none"
         else:
             vs = str(v)
@@ -931,8 +934,6 @@ def chromium_webdriver():
     The browser and driver are taken from ``$GEARCORE_CHROMIUM`` and
     ``$GEARCORE_CHROMEDRIVER`` or found on ``PATH`` as chromium / chromedriver.
     """
-    import os
-    import shutil
 
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
@@ -973,7 +974,6 @@ def save_png(layout, path, webdriver=None, timeout=30):
 
     ``webdriver``: a selenium WebDriver to reuse; one is started (and stopped) if omitted.
     """
-    from bokeh.io import export_png
 
     own = webdriver is None
     driver = chromium_webdriver() if own else webdriver

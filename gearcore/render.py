@@ -27,6 +27,17 @@ import html
 from pathlib import Path
 
 import numpy as np
+from bokeh.layouts import column
+from bokeh.models import Div, FixedTicker, Label, Legend, LegendItem, Range1d, Span
+from bokeh.plotting import figure
+
+from .figures import FIGURE_PRESETS
+from .mesh import tooth_error
+from .paper import coupling_damping_likeness, peak_sweep
+from .params import PRESETS, preset
+from .plotting import (LINE_COLOR, PANELS, PanelSet, REF_COLOR, X_UNITS, caption_text,
+                       chromium_webdriver, frame, save_png, x_scale)
+from .simulate import pack, simulate
 
 __all__ = ["preset_layout", "render_preset", "render_all", "panel_runs", "error_function_um",
            "DEFAULT_WIDTH", "PANEL_HEIGHT", "EXTRA_FIGURES", "coupling_damping_figure",
@@ -41,9 +52,6 @@ _SWEEP_COLORS = ("#1f4e9c", "#c0392b", "#1e8449")
 
 
 def _figure_entry(name):
-    from .params import PRESETS
-    from .paper import FIGURE_PRESETS
-
     if name not in FIGURE_PRESETS:
         known = ", ".join(FIGURE_PRESETS)
         if name in PRESETS:
@@ -63,8 +71,6 @@ def panel_runs(name):
     One entry per variant (fig12) or a single entry; ``reference`` is the
     preset's ``reference`` run (same A as the first run), else None.
     """
-    from .params import preset
-    from .simulate import simulate
 
     entry = _figure_entry(name)
     variants = entry.get("variants") or [{"label": None, "params": {}, "panels": entry["panels"]}]
@@ -82,8 +88,6 @@ def panel_runs(name):
 
 def error_function_um(result):
     """The tooth error E_r at every sample (the error of the pair in mesh, pits included). [um]"""
-    from .mesh import tooth_error
-    from .simulate import pack
 
     _, e, _, pits = pack(result.params, result.meta.get("scenario", "steady"))
     a_e = result.params.a_e
@@ -110,7 +114,6 @@ def _select(result, panel):
 
 def _signal_figure(entry, panel, result, ref, width, height):
     """One signal panel drawn by the dashboard's PanelSet (the other four are discarded)."""
-    from .plotting import PANELS, X_UNITS, PanelSet, frame
 
     x_unit, window = _x_unit_and_window(entry, panel)
     run = _mapping(_select(result, panel))
@@ -133,10 +136,6 @@ def _signal_figure(entry, panel, result, ref, width, height):
 
 def _error_figure(entry, panel, result, ref, width, height):
     """The tooth error function of the samples shown (paper's error-function panels)."""
-    from bokeh.models import Range1d
-    from bokeh.plotting import figure
-
-    from .plotting import LINE_COLOR, REF_COLOR, X_UNITS, x_scale
 
     x_unit, window = _x_unit_and_window(entry, panel)
     sel = _select(result, panel)
@@ -166,10 +165,6 @@ def _error_figure(entry, panel, result, ref, width, height):
 
 def _sweep_figure(name, width, height):
     """Fig. 5: the largest K_d of a steady run against the tooth error, per error mode."""
-    from bokeh.models import Legend, LegendItem
-    from bokeh.plotting import figure
-
-    from .paper import peak_sweep
 
     entry = _figure_entry(name)
     sw = entry["sweep"]
@@ -200,8 +195,6 @@ def coupling_damping_figure(curve, width=DEFAULT_WIDTH, height=2 * PANEL_HEIGHT,
     The least likeness is marked (solid) beside its estimate from the pinion's damping
     impedance at the mesh mode, 2 pi f_n I_1p (dashed).
     """
-    from bokeh.models import FixedTicker, Label, Legend, LegendItem, Range1d, Span
-    from bokeh.plotting import figure
 
     cs = np.asarray(curve["C_s"], dtype=float)
     x = np.where(cs > 0, cs, ZERO_AT)
@@ -244,10 +237,6 @@ EXTRA_FIGURES = {
 
 def coupling_damping_layout(width=DEFAULT_WIDTH, panel_height=PANEL_HEIGHT):
     """The likeness figure with its caption (gearcore render's ``coupling_damping``)."""
-    from bokeh.layouts import column
-    from bokeh.models import Div
-
-    from .paper import coupling_damping_likeness
 
     curve = coupling_damping_likeness()
     text = (f"<div style='font: 13px sans-serif; width: {width - 20}px'><b>Beyond the paper: "
@@ -261,8 +250,6 @@ def coupling_damping_layout(width=DEFAULT_WIDTH, panel_height=PANEL_HEIGHT):
 
 
 def _header(name, entry, runs, width):
-    from .plotting import caption_text
-
     _, _, first, _, _ = runs[0]
     head, body = caption_text(first.meta, first.params.to_dict(), entry["scenario"])
     extra = ""
@@ -277,8 +264,6 @@ def _header(name, entry, runs, width):
 
 def preset_layout(name, width=DEFAULT_WIDTH, panel_height=PANEL_HEIGHT):
     """The Bokeh layout of a figure preset: a caption above its panels, top to bottom."""
-    from bokeh.layouts import column
-    from bokeh.models import Div
 
     if name in EXTRA_FIGURES:
         return coupling_damping_layout(width, panel_height)
@@ -304,13 +289,12 @@ def render_preset(name, path, *, width=DEFAULT_WIDTH, webdriver=None, timeout=60
     Parameters
     ----------
     name : str
-        A key of `gearcore.paper.FIGURE_PRESETS`.
+        A key of `gearcore.figures.FIGURE_PRESETS`.
     path : str or path-like
         Where to write the PNG.
     webdriver : selenium WebDriver, optional
         A driver to reuse; a headless Chromium is started (and stopped) if omitted.
     """
-    from .plotting import save_png
 
     return Path(save_png(preset_layout(name, width=width), path, webdriver, timeout))
 
@@ -320,8 +304,6 @@ def render_all(out_dir, names=None, *, width=DEFAULT_WIDTH, progress=None):
 
     Returns the list of paths written.
     """
-    from .paper import FIGURE_PRESETS
-    from .plotting import chromium_webdriver
 
     names = list(FIGURE_PRESETS) + list(EXTRA_FIGURES) if names is None else list(names)
     for n in names:

@@ -1,8 +1,11 @@
 """The result of a simulation: MODEL.md section 11's signals, labelled, plus meta data."""
 
+import copy
 import json
 
 import numpy as np
+
+from .params import GearboxParams
 
 __all__ = ["Result", "SIGNALS", "SIGNAL_UNITS", "SUMMARY_SIGNALS"]
 
@@ -67,8 +70,6 @@ class Result:
     def params(self):
         """The `GearboxParams` of this run (a copy: changing it does not change the run)."""
         if self._params is None:
-            from .params import GearboxParams
-
             self._params = GearboxParams.from_dict(self._params_dict)
         return self._params
 
@@ -78,7 +79,6 @@ class Result:
 
     def params_dict(self):
         """The parameters of this run as a plain dict (a deep copy)."""
-        import copy
 
         return copy.deepcopy(self._params_dict)
 
@@ -163,7 +163,6 @@ class Result:
     @classmethod
     def from_npz(cls, path):
         """Read a file written by `to_npz`."""
-        from .params import GearboxParams
 
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))

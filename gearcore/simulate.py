@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from . import kernel as K
-from .mesh import mean_stiffness, tooth_errors
+from .mesh import mean_stiffness, mesh_stiffness, tooth_error, tooth_errors
 from .modal import geometry, modes, natural_frequencies, stiffness_matrix
 from .motor import breakdown_slip
 from .params import GearboxParams
@@ -147,7 +147,6 @@ def initial_state(p, scenario, d, P, e, f, pits):
     z = np.zeros(K.N_STATE)
     if scenario == "full":
         return z
-    from .mesh import mesh_stiffness, tooth_error
 
     w_op, u, r2 = d["w_op"], d["u"], d["r2"]
     Csz0 = mesh_stiffness(0.0, 0, p.z1, p.C, p.g, p.a_k, p.b_k, p.c_k, f)

@@ -37,11 +37,22 @@ import sys
 import time
 import uuid
 from concurrent.futures import FIRST_COMPLETED, Executor, ProcessPoolExecutor, wait
-from pathlib import Path
 
 import numpy as np
 
-__all__ = ["sweep", "run_points", "expand", "evaluate", "metric_columns", "default_start_method",
+from .indicators import INDICATORS, condition_indicators, run_length
+from .iso6336 import dynamic_factor, inputs_from_params
+from .modal import modes
+from .params import GearboxParams, preset
+from .result import SUMMARY_SIGNALS
+from .scenarios import SCENARIOS
+from .signals import DEFAULT_TONES, Housing, measure
+from .simulate import SimulationError, simulate
+from .table import (concat_tables, existing_tables, order_rows, param_type, parts_dir,
+                    pyarrow_modules, read_table, remove_parts, write_atomic, write_part)
+from .tsa import average
+
+__all__ = ["sweep", "run_points", "expand", "evaluate", "evaluate_point", "metric_columns", "default_start_method",
            "local_cluster", "LOCAL_CLUSTER_CONFIG",
            "SWEEP_SIGNAL_DEFAULTS", "resonance_points", "fig5_points", "resonance_curve",
            "read_table"]
@@ -67,8 +78,6 @@ MAX_REVOLUTIONS = 1_000
 # ---------------------------------------------------------------------------
 
 def _base_dict(base):
-    from .params import GearboxParams, preset
-
     if base is None:
         return GearboxParams().to_dict()
     if isinstance(base, str):
@@ -101,8 +110,6 @@ def expand(grid=None, points=None, seeds=1, seed0=0):
     list of dict
         One dict of parameter changes per run, each with ``seed``.
     """
-    from .params import GearboxParams
-
     names = GearboxParams.names()
     grid = dict(grid or {})
     points = [dict(pt) for pt in (points or [{}])]
@@ -198,8 +205,6 @@ def _point_id(values, scenario, options):
 
 def metric_columns(scenario, indicators=True):
     """Names of the metric columns of a sweep table for `scenario`, in order."""
-    from .indicators import INDICATORS
-    from .result import SUMMARY_SIGNALS
 
     cols = ["N", "f_mesh", "f_n", "n_op_rpm", "steps"]
     periods = ["4"] if scenario == "steady" else ["1", "2", "3", "4"]
@@ -212,10 +217,6 @@ def metric_columns(scenario, indicators=True):
 
 
 def _indicator_values(result, options, seed):
-    from .indicators import condition_indicators
-    from .signals import DEFAULT_TONES, Housing, measure
-    from .tsa import average
-
     r = result if result.meta.get("scenario") == "steady" else result.select(period=4)
     if options is None:
         m = measure(r, housing=None, tones=(), random_level=0.0, snr_db=None, seed=seed)
@@ -254,9 +255,6 @@ def evaluate(values, scenario="steady", signal=None, indicators=True, max_second
         "ok", or "bad input: ...", "solver: ...", "indicators: ..." (metrics NaN
         where missing).
     """
-    from .result import SUMMARY_SIGNALS
-    from .simulate import SimulationError, simulate
-
     cols = metric_columns(scenario, indicators)
     row = dict.fromkeys(cols, math.nan)
     try:
@@ -286,27 +284,29 @@ def evaluate(values, scenario="steady", signal=None, indicators=True, max_second
     return row, status
 
 
-def _run_chunk(chunk, common):
-    """Worker entry: evaluate a list of (index, point_id, values) -> list of row dicts."""
-    rows = []
-    if common.get("task") == "dataset":
-        from .dataset import evaluate_example
+def evaluate_point(values, common):
+    """`evaluate` with the settings of a sweep in one mapping: the function `sweep` runs.
 
-        for index, pid, values in chunk:
-            metrics, status = evaluate_example(values, common)
-            rows.append({"index": index, "point_id": pid, "status": status, "metrics": metrics})
-        return rows
+    `common` holds ``scenario``, ``signal``, ``indicators`` and ``max_seconds``.
+    """
+    return evaluate(values, common["scenario"], common["signal"], common["indicators"],
+                    common["max_seconds"])
+
+
+def _run_chunk(evaluate_one, chunk, common):
+    """Worker entry: ``evaluate_one(values, common)`` for a list of (index, point_id, values).
+
+    Returns a list of row dicts (index, point_id, status, metrics).
+    """
+    rows = []
     for index, pid, values in chunk:
-        metrics, status = evaluate(values, common["scenario"], common["signal"],
-                                   common["indicators"], common["max_seconds"])
+        metrics, status = evaluate_one(values, common)
         rows.append({"index": index, "point_id": pid, "status": status, "metrics": metrics})
     return rows
 
 
 def _warm():
     """Worker initializer: import the package and load the compiled kernel once."""
-    from .simulate import simulate
-
     simulate(settle_mesh=1, show_mesh=1, samples_per_mesh=8)
 
 
@@ -365,18 +365,18 @@ def _chunks(todo, size, workers=1):
     return out
 
 
-def _run_local(chunks, common, workers, start_method, executor, on_done):
+def _run_local(chunks, evaluate_one, common, workers, start_method, executor, on_done):
     if executor is not None:
-        futures = {executor.submit(_run_chunk, c, common) for c in chunks}
+        futures = {executor.submit(_run_chunk, evaluate_one, c, common) for c in chunks}
         _drain(futures, on_done)
         return
     if workers == 0:
         for c in chunks:
-            on_done(_run_chunk(c, common))
+            on_done(_run_chunk(evaluate_one, c, common))
         return
     ctx = mp.get_context(start_method or default_start_method())
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_warm) as ex:
-        futures = {ex.submit(_run_chunk, c, common) for c in chunks}
+        futures = {ex.submit(_run_chunk, evaluate_one, c, common) for c in chunks}
         try:
             _drain(futures, on_done)
         except BaseException:
@@ -445,7 +445,7 @@ def local_cluster(workers=1):
 DASK_CONNECT_SECONDS = 10.0
 
 
-def _run_dask(chunks, common, dask, workers, on_done):
+def _run_dask(chunks, evaluate_one, common, dask, workers, on_done):
     try:
         from distributed import Client, as_completed
     except ImportError:  # pragma: no cover - depends on the installation
@@ -470,7 +470,7 @@ def _run_dask(chunks, common, dask, workers, on_done):
         raise ValueError(f"Parameter 'dask' = {dask!r}; allowed: 'local', a scheduler address "
                          "such as 'tcp://host:8786', or a distributed.Client.")
     try:
-        futures = [client.submit(_run_chunk, c, common, pure=False) for c in chunks]
+        futures = [client.submit(_run_chunk, evaluate_one, c, common, pure=False) for c in chunks]
         try:
             # results are gathered in batches as they finish, not one round trip each
             for _, rows in as_completed(futures, with_results=True):
@@ -485,12 +485,27 @@ def _run_dask(chunks, common, dask, workers, on_done):
             own_cluster.close()
 
 
-def run_points(todo, common, *, workers=None, dask=None, start_method=None, executor=None,
-               chunk_size=None, on_done=None, progress=True, label="sweep"):
-    """Evaluate (index, point_id, values) triples with `_run_chunk` on the chosen backend.
+def run_points(todo, evaluate_one, common, *, workers=None, dask=None, start_method=None,
+               executor=None, chunk_size=None, on_done=None, progress=True, label="sweep"):
+    """Evaluate (index, point_id, values) triples on the chosen backend.
 
-    `on_done(rows)` is called in this process for each finished chunk (in
-    completion order).  Used by `sweep` and `gearcore.dataset`.
+    Parameters
+    ----------
+    todo : list of (int, str, dict)
+        The points: index, point id and the values handed to `evaluate_one`.
+    evaluate_one : callable
+        ``evaluate_one(values, common) -> (metrics dict, status str)``, a module-level
+        function (it is sent to the worker processes): `evaluate_point` for a sweep,
+        `gearcore.dataset.evaluate_example` for a dataset.
+    common : dict
+        Settings shared by every point, passed to `evaluate_one` as they are.
+    workers, dask, start_method, executor, chunk_size, progress
+        As for `sweep`.
+    on_done : callable, optional
+        ``on_done(rows)`` in this process for each finished chunk (in completion
+        order), rows as `_run_chunk` returns them.
+    label : str
+        The progress bar's name.
     """
     if workers is None:
         workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
@@ -513,33 +528,14 @@ def run_points(todo, common, *, workers=None, dask=None, start_method=None, exec
     if not chunks:
         return
     if dask is not None:
-        _run_dask(chunks, common, dask, workers, done)
+        _run_dask(chunks, evaluate_one, common, dask, workers, done)
     else:
-        _run_local(chunks, common, workers, start_method, executor, done)
+        _run_local(chunks, evaluate_one, common, workers, start_method, executor, done)
 
 
 # ---------------------------------------------------------------------------
 # tables
 # ---------------------------------------------------------------------------
-
-def _pa():
-    try:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-    except ImportError:  # pragma: no cover - depends on the installation
-        raise ValueError("Sweep tables need pyarrow: pip install 'gearcore[sweep]'.") from None
-    return pa, pq
-
-
-def _param_type(name):
-    from .params import Count, GearboxParams
-
-    pa, _ = _pa()
-    par = GearboxParams.param[name]
-    if name in ("faults", "A"):
-        return pa.string()
-    return pa.int64() if isinstance(par, Count) else pa.float64()
-
 
 def _param_cell(name, value):
     if name in ("faults", "A"):
@@ -548,10 +544,10 @@ def _param_cell(name, value):
 
 
 def _schema(varied, metrics):
-    pa, _ = _pa()
+    pa, _ = pyarrow_modules()
     fields = [pa.field("point_id", pa.string()), pa.field("point", pa.int64()),
               pa.field("seed", pa.int64())]
-    fields += [pa.field(n, _param_type(n)) for n in varied if n != "seed"]
+    fields += [pa.field(n, param_type(n)) for n in varied if n != "seed"]
     fields += [pa.field("scenario", pa.string()), pa.field("status", pa.string())]
     fields += [pa.field(c, pa.float64()) for c in metrics]
     fields += [pa.field("params", pa.string())]
@@ -559,7 +555,7 @@ def _schema(varied, metrics):
 
 
 def _rows_to_table(rows, meta_by_index, varied, metrics, scenario):
-    pa, _ = _pa()
+    pa, _ = pyarrow_modules()
     schema = _schema(varied, metrics)
     cols = {f.name: [] for f in schema}
     for row in rows:
@@ -576,62 +572,6 @@ def _rows_to_table(rows, meta_by_index, varied, metrics, scenario):
             cols[c].append(float(row["metrics"].get(c, math.nan)))
         cols["params"].append(json.dumps(values, sort_keys=True))
     return pa.table(cols, schema=schema)
-
-
-def read_table(path):
-    """A sweep or dataset table written by `sweep` (a `pyarrow.Table`)."""
-    _, pq = _pa()
-    return pq.read_table(path)
-
-
-def _parts_dir(out):
-    return Path(str(out) + ".parts")
-
-
-def _existing(out):
-    """Tables already written for `out`: the merged file and the parts of a run cut short."""
-    pa, pq = _pa()
-    tables = []
-    out = Path(out)
-    if out.exists():
-        tables.append(pq.read_table(out))
-    parts = _parts_dir(out)
-    if parts.is_dir():
-        for f in sorted(parts.glob("part-*.parquet")):
-            try:
-                tables.append(pq.read_table(f))
-            except Exception:  # a part cut off mid-write: its points are simply run again
-                continue
-    return tables
-
-
-def _concat(tables):
-    pa, _ = _pa()
-    tables = [t for t in tables if t.num_rows]
-    if not tables:
-        return None
-    return pa.concat_tables(tables, promote_options="permissive")
-
-
-def _write_atomic(table, path):
-    _, pq = _pa()
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
-
-
-def _order(table, ids_in_order):
-    """Rows of `table` for `ids_in_order` (in that order), then every other row as it was."""
-    pa, _ = _pa()
-    ids = table.column("point_id").to_pylist()
-    first = {}
-    for i, pid in enumerate(ids):
-        first.setdefault(pid, i)
-    wanted = [first[pid] for pid in ids_in_order if pid in first]
-    wanted_set = set(ids_in_order)
-    rest = sorted(i for pid, i in first.items() if pid not in wanted_set)
-    return table.take(pa.array(wanted + rest, type=pa.int64())), len(wanted)
 
 
 def sweep(grid=None, *, points=None, base=None, seeds=1, seed0=0, scenario="steady",
@@ -692,9 +632,6 @@ def sweep(grid=None, *, points=None, base=None, seeds=1, seed0=0, scenario="stea
         One row per point of this sweep, in sweep order (schema in
         docs/diagnostics.md).
     """
-    from .params import GearboxParams
-    from .scenarios import SCENARIOS
-
     if scenario not in SCENARIOS:
         raise ValueError(f"Unknown scenario '{scenario}'; allowed: {', '.join(SCENARIOS)}.")
     if executor is not None and not isinstance(executor, Executor):
@@ -715,8 +652,6 @@ def sweep(grid=None, *, points=None, base=None, seeds=1, seed0=0, scenario="stea
     for ch in changes:
         values = {**base_values, **ch}
         if revs is not None and "show_mesh" not in ch:
-            from .indicators import run_length
-
             p = GearboxParams.from_dict(values) if _valid(values) else None
             if p is not None:
                 values["show_mesh"] = max(values["show_mesh"],
@@ -729,13 +664,13 @@ def sweep(grid=None, *, points=None, base=None, seeds=1, seed0=0, scenario="stea
     ids = [_point_id(v, scenario, id_options) for v in all_values]
     meta_by_index = dict(enumerate(all_values))
 
-    previous = _concat(_existing(out)) if (out is not None and resume) else None
+    previous = concat_tables(existing_tables(out)) if (out is not None and resume) else None
     done_ids = set() if previous is None else set(previous.column("point_id").to_pylist())
     todo = [(i, pid, all_values[i]) for i, pid in enumerate(ids) if pid not in done_ids]
     new_tables = []
     parts = None
     if out is not None:
-        parts = _parts_dir(out)
+        parts = parts_dir(out)
         try:  # writable before any run, not after the last
             parts.mkdir(parents=True, exist_ok=True)
             probe = parts / f".probe-{uuid.uuid4().hex}"
@@ -749,32 +684,25 @@ def sweep(grid=None, *, points=None, base=None, seeds=1, seed0=0, scenario="stea
         t = _rows_to_table(rows, meta_by_index, varied, metrics, scenario)
         new_tables.append(t)
         if parts is not None:
-            _write_atomic(t, parts / f"part-{uuid.uuid4().hex}.parquet")
+            write_part(t, out)
 
-    run_points(todo, common, workers=workers, dask=dask, start_method=start_method,
+    run_points(todo, evaluate_point, common, workers=workers, dask=dask, start_method=start_method,
                executor=executor, chunk_size=chunk_size, on_done=on_done, progress=progress)
 
     # this sweep's rows: new ones, plus those found done (re-numbered to this sweep's order)
     tables = ([] if previous is None else [previous]) + new_tables
-    merged = _concat(tables)
+    merged = concat_tables(tables)
     if merged is None:
         merged = _schema(varied, metrics).empty_table()
-    merged, n_this = _order(merged, ids)
+    merged, n_this = order_rows(merged, ids)
     this = _renumber(merged.slice(0, n_this), ids)
     if out is not None:
-        _write_atomic(merged if resume else this, out)
-        for f in parts.glob("part-*.parquet"):
-            f.unlink()
-        try:
-            parts.rmdir()
-        except OSError:
-            pass
+        write_atomic(merged if resume else this, out)
+        remove_parts(out)
     return this
 
 
 def _valid(values):
-    from .params import GearboxParams
-
     try:
         GearboxParams.from_dict(values)
         return True
@@ -783,7 +711,7 @@ def _valid(values):
 
 
 def _renumber(table, ids):
-    pa, _ = _pa()
+    pa, _ = pyarrow_modules()
     index = {pid: i for i, pid in enumerate(ids)}
     col = pa.array([index[pid] for pid in table.column("point_id").to_pylist()], type=pa.int64())
     return table.set_column(table.schema.get_field_index("point"), "point", col)
@@ -806,9 +734,6 @@ def resonance_points(base=None, N=None):
     operating speed to n_sync at a fixed rated slip (MODEL.md 9), so
     n_sync = n_sync0 * N / N0 with N0 the base's resonance ratio.
     """
-    from .modal import modes
-    from .params import GearboxParams
-
     values = _base_dict(RESONANCE_BASE if base is None else base)
     p = GearboxParams.from_dict(values)
     N0 = modes(p).N
@@ -826,10 +751,7 @@ def resonance_curve(base=None, N=None, **sweep_kwargs):
     Returns the sweep table with the columns ``K_v`` (method B, see
     `gearcore.iso6336`) and ``N_iso`` (ISO's own resonance ratio) added.
     """
-    from .iso6336 import dynamic_factor, inputs_from_params
-    from .params import GearboxParams
-
-    pa, _ = _pa()
+    pa, _ = pyarrow_modules()
     values, pts = resonance_points(base, N)
     sweep_kwargs.setdefault("indicators", False)
     table = sweep(points=pts, base=values, **sweep_kwargs)
