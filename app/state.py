@@ -36,7 +36,8 @@ import param
 
 import gearcore
 from gearcore import GearboxParams
-from gearcore.params import MAX_PARAMS_FILE_BYTES, _short
+from gearcore.geometry import mesh_period
+from gearcore.params import MAX_PARAMS_FILE_BYTES, _short, parse_A
 
 __all__ = ["DashboardState", "Request", "Run", "regime", "RESONANCE_BAND", "SCENARIOS",
            "MAX_SAMPLES", "expected_samples", "VIEW_KEYS", "REF_PREFIX", "params_query"]
@@ -69,7 +70,7 @@ def expected_samples(p, scenario):
     if scenario == "steady":
         return p.show_mesh * p.samples_per_mesh
     # nominal T from the synchronous speed: a slight overestimate of the samples
-    T = 2 * math.pi / (2 * math.pi * p.n_sync_rpm / 60 * p.z1)
+    T = mesh_period(2 * math.pi * p.n_sync_rpm / 60, p.z1)
     return int((p.t_runup + p.t_free + p.t_ramp + p.t_const) / T * p.samples_per_mesh) + 1
 
 
@@ -526,12 +527,7 @@ def _parse_value(name, text):
             raise ValueError("not valid JSON: nested too deeply") from None
         return v
     if name == "A":
-        if text == "auto":
-            return "auto"
-        try:
-            return float(text)
-        except ValueError:
-            raise ValueError('A must be "auto" or a number') from None
+        return parse_A(text)
     if isinstance(par, param.Integer):
         try:
             f = float(text)

@@ -33,7 +33,8 @@ import param
 
 import gearcore
 from gearcore import GearboxParams
-from gearcore.params import MAX_PARAMS_FILE_BYTES
+from gearcore.motor import rated_speed_keeping_slip
+from gearcore.params import FAULT_RANGES, MAX_PARAMS_FILE_BYTES, parse_A
 from gearcore.plotting import (COMPARE_NORMALISATION, PANELS, WINDOWS, CompareSet, PanelSet,
                                compare_frame, default_window, frame, render_png, x_scale)
 
@@ -709,13 +710,13 @@ class Dashboard(pn.viewable.Viewer):
         self.f_tooth = slider(TitledIntSlider, "tooth [-] (pinion tooth number)",
                               0, z1 - 1, 1, 3)
         self.f_factor = slider(TitledFloatSlider,
-                               "stiffness factor [-] (share of C left)", 0.0, 1.0, 0.005, 0.25)
+                               "stiffness factor [-] (share of C left)", *FAULT_RANGES["factor"], 0.005, 0.25)
         self.f_depth = slider(TitledFloatSlider, "pit depth depth_um [um]",
-                              0.0, 1000.0, 1.0, 20.0)
+                              *FAULT_RANGES["depth_um"], 1.0, 20.0)
         self.f_start = slider(TitledFloatSlider, "pit start [-] (fraction of T)",
-                              0.0, 1.0, 0.01, 0.3)
+                              *FAULT_RANGES["start"], 0.01, 0.3)
         self.f_end = slider(TitledFloatSlider, "pit end [-] (fraction of T)",
-                            0.0, 1.0, 0.01, 0.6)
+                            *FAULT_RANGES["end"], 0.01, 0.6)
         self._fault_docs = {
             self.f_tooth.name: "Which pinion tooth is faulty (0 .. z1-1); the hover shows the "
                                "tooth in mesh.",
@@ -809,7 +810,7 @@ class Dashboard(pn.viewable.Viewer):
         if name == "A":
             text = str(value).strip()
             try:
-                value = "auto" if text == "auto" else float(text)
+                value = parse_A(text)
             except ValueError:
                 s._say(f'Parameter \'A\' must be "auto" or a number, not {text!r}.', "warning")
                 self._sync_widgets(s.values)
@@ -817,8 +818,8 @@ class Dashboard(pn.viewable.Viewer):
         if getattr(widget, "_gc_log", None) is not None:
             value = LogSlider.to_value(value, *widget._gc_log)
         if name == "n_sync_rpm":
-            ratio = s.values["n_rated_rpm"] / s.values["n_sync_rpm"]
-            ok = s.set_params(n_sync_rpm=value, n_rated_rpm=round(float(value) * ratio, 9))
+            n_rated = rated_speed_keeping_slip(float(value), s.values["n_sync_rpm"], s.values["n_rated_rpm"])
+            ok = s.set_params(n_sync_rpm=value, n_rated_rpm=round(n_rated, 9))
         else:
             ok = s.set_params(**{name: value})
         if not ok:

@@ -40,7 +40,7 @@ from .indicators import diagnose
 from .measurement import analyse, load_measurement
 from .modal import modes
 from .figures import FIGURE_PRESETS
-from .params import GearboxParams, PRESETS, _short, json_loads, preset, presets
+from .params import GearboxParams, PRESETS, _short, json_loads, parse_A, preset, presets
 from .result import _jsonable
 from .runup import campbell_crossings
 from .simulate import SimulationError, simulate
@@ -75,8 +75,7 @@ def _parse_value(name, text):
             raise BadInput(f"Parameter 'faults' is nested too deeply; allowed: a JSON list of "
                            f"fault objects such as '{example}'.") from None
     if name == "A":
-        if text == "auto":
-            return text
+        return parse_A(text)
     try:
         return int(text) if isinstance(par, param.Integer) else float(text)
     except ValueError:
@@ -613,7 +612,7 @@ def _cmd_fit(args, out):
     u = res.uncertainty
     out.write(f"record: {measured.revolutions} revolutions at {res.speed_rpm:.1f} rpm, noise left in "
               f"the average {measured.noise_rms:.3g} m/s^2 rms\n")
-    out.write(f"teeth numbered as MODEL.md: the tach edge marks pinion tooth "
+    out.write(f"teeth numbered as MODEL.md 3: the tach edge marks pinion tooth "
               f"{args.tach_offset_teeth:g} entering mesh"
               + (" (no tach: numbering from the record's first sample, arbitrary)\n"
                  if args.rpm is not None else "\n"))

@@ -59,8 +59,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .geometry import geometry, nominal_load
 from .mesh import tooth_errors
-from .modal import geometry
 
 __all__ = ["KvInputs", "inputs_from_params", "cv_coefficients", "kv_method_b", "dynamic_factor",
            "resonance_speed_rpm"]
@@ -113,9 +113,9 @@ def inputs_from_params(p, face_width_mm=None, K_A=1.0, f_pb_um=None, f_f_um=None
         Tip relief. [um]
     """
 
-    r1, r2, _, _ = geometry(p)
+    r1, r2, u, _ = geometry(p)
     alpha = math.radians(p.pressure_angle_deg)
-    F_nom = p.load_factor * (p.z2 / p.z1) * p.M_rated / r2
+    F_nom = nominal_load(p.load_factor, u, p.M_rated) / r2
     eps = 2.0 - (p.c_k - p.a_k)
     c_single = (1.0 - p.g) * p.C
     m1, m2 = p.I_1p / r1 ** 2, p.I_2p / r2 ** 2

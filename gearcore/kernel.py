@@ -13,7 +13,7 @@ kernel integrates
     z = [phi2, q1 = phi1 - phi2, x = r1*phi2 - r2*phi3, q3 = phi3 - phi4,
          w2, s1 = w1 - w2, v = r1*w2 - r2*w3, s3 = w3 - w4]
 
-a linear change of variables of MODEL.md's y: the shaft twists, the mesh
+a linear change of variables of MODEL.md 2's y: the shaft twists, the mesh
 displacement x and their rates are integrated as themselves, and phi2 (needed
 only for the mesh position tau) gets an absolute tolerance.  The rates matter as
 much as the displacements: the mesh velocity v makes the damping force C_h*v and
@@ -38,7 +38,7 @@ import numpy as np
 from numba import njit
 
 from .friction import friction_moments
-from .mesh import backlash_force, load_sharing, mesh_position, tooth_error
+from .mesh import backlash_force, load_sharing, mesh_position, shared_stiffness, tooth_error
 from .motor import kloss_torque
 from .scenarios import load_torque
 
@@ -113,7 +113,7 @@ def forces_in_segment(t, z, p, e, f, pits, pom_cap, cmode):
             phi2 = pom_cap * rad_per_mesh
     tau, i = mesh_position(phi2, z1)
     h, sigma, j, leaving = load_sharing(tau, i, z1, p[P_AK], p[P_BK], p[P_CK], f)
-    Csz = p[P_C] * (1.0 - p[P_G] * h) * (sigma * f[i] + (1.0 - sigma) * f[j])
+    Csz = shared_stiffness(p[P_C], p[P_G], h, sigma, f[i], f[j])
     Er = tooth_error(tau, i, e, p[P_AE], pits)
     if cmode == FREE:
         F = backlash_force(x, p[P_L], Er, Csz)

@@ -33,6 +33,7 @@ import numpy as np
 import yaml
 
 from . import paper
+from .correlation import pearson
 from .mesh import tooth_error
 from .params import GearboxParams, PRESETS, preset
 from .simulate import pack
@@ -623,7 +624,7 @@ def measure(spec, result, reference=None):
 
     pearson
         Pearson r of signals a and b (|r| with ``abs``), over operating period
-        ``period`` of a full run, else the whole record (`gearcore.paper.pearson`).
+        ``period`` of a full run, else the whole record (`gearcore.correlation.pearson`).
     peak
         The largest (``of: max``), smallest or peak-to-peak value of ``signal``.
     spread
@@ -639,7 +640,7 @@ def measure(spec, result, reference=None):
     kind = spec["kind"]
     if kind == "pearson":
         r = _select(result, spec)
-        v = paper.pearson(r[spec["a"]], r[spec["b"]])
+        v = pearson(r[spec["a"]], r[spec["b"]])
         return abs(v) if spec.get("abs") else v
     if kind == "peak":
         y = np.asarray(_select(result, spec)[spec["signal"]], dtype=float)

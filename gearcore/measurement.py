@@ -13,7 +13,7 @@ per pinion tooth.
 Conventions (docs/measurements.md)
 ----------------------------------
 - A tachometer pulse's rising edge marks the moment pinion tooth 0 begins its
-  mesh period: MODEL.md's tooth index, phi2 = 2*pi*k.  ``tach_offset_teeth=X``
+  mesh period: MODEL.md 3's tooth index, phi2 = 2*pi*k.  ``tach_offset_teeth=X``
   says that the edge marks tooth X instead (X may be fractional); the average
   is then turned by X teeth so its angle is phi2 again.
 - With ``pulses_per_rev`` N > 1 the first edge of the record counts as the
@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 from scipy.io import wavfile
 
+from .geometry import mesh_frequency
 from .indicators import condition_indicators
 from .params import GearboxParams
 from .result import Result, SIGNALS
@@ -535,7 +536,7 @@ def check_record(record, z1):
     if n < MIN_REVOLUTIONS:
         raise MeasurementError(f"{record.source}: {n} complete revolution(s) found; allowed: at least "
                                f"{MIN_REVOLUTIONS}. Record a longer run.")
-    f_mesh = record.speed_rpm / 60.0 * z1
+    f_mesh = mesh_frequency(2 * math.pi * record.speed_rpm / 60.0, z1)
     if record.fs < MIN_FS_OVER_MESH * f_mesh:
         raise MeasurementError(f"{record.source}: sample rate {record.fs:g} Hz is under 4 times the "
                                f"mesh frequency ({f_mesh:.1f} Hz at {record.speed_rpm:.1f} rpm, "
@@ -549,7 +550,7 @@ class MeasuredAverage:
     Attributes
     ----------
     angle : ndarray
-        Pinion angle phi2 of each average sample (MODEL.md's tooth numbering). [rad]
+        Pinion angle phi2 of each average sample (MODEL.md 3's tooth numbering). [rad]
     x : ndarray
         The average. [m/s^2]
     per_revolution : ndarray (N, M)
@@ -830,7 +831,7 @@ def synthetic_record(params, revolutions=25, *, fs=25600.0, path=((2300.0, 0.06)
     seed : int
         Seed of the random parts.
     tach_offset_teeth : float
-        The tach edge marks this tooth entering mesh (0: MODEL.md's convention). [-]
+        The tach edge marks this tooth entering mesh (0: the convention of MODEL.md 3). [-]
     result : gearcore.Result, optional
         A steady run of `params` to reuse (at least `revolutions` + 2 long);
         the record is cut from its start.

@@ -15,6 +15,7 @@ __all__ = [
     "mesh_position",
     "single_contact_pulse",
     "load_sharing",
+    "shared_stiffness",
     "mesh_stiffness",
     "error_shape",
     "pitting_window",
@@ -129,6 +130,34 @@ def load_sharing(tau, i, z1, a_k, b_k, c_k, f):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def shared_stiffness(C, g, h, sigma, f_i, f_j):
+    """Mesh stiffness from the load sharing: ``Csz = C*(1 - g*h)*(sigma*f_i + (1 - sigma)*f_j)``.
+
+    MODEL.md 5 and 8.  The one place of the equation: `mesh_stiffness` and the
+    kernel's forces (after their `load_sharing`) both call it.
+
+    Parameters
+    ----------
+    C : float
+        Double-pair (maximum) mesh stiffness. [N/m]
+    g : float
+        Relative drop in single-pair contact. [-]
+    h : float
+        Single-contact pulse. [-]
+    sigma : float
+        Share of the pair in mesh. [-]
+    f_i, f_j : float
+        Stiffness factors of the pair in mesh and of its neighbour. [-]
+
+    Returns
+    -------
+    Csz : float
+        Mesh stiffness. [N/m]
+    """
+    return C * (1.0 - g * h) * (sigma * f_i + (1.0 - sigma) * f_j)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def mesh_stiffness(tau, i, z1, C, g, a_k, b_k, c_k, f):
     """Mesh stiffness Csz(tau, i) (paper Fig. 8a; MODEL.md 5 and 8).
 
@@ -158,7 +187,7 @@ def mesh_stiffness(tau, i, z1, C, g, a_k, b_k, c_k, f):
         Mesh stiffness. [N/m]
     """
     h, sigma, j, leaving = load_sharing(tau, i, z1, a_k, b_k, c_k, f)
-    return C * (1.0 - g * h) * (sigma * f[i] + (1.0 - sigma) * f[j])
+    return shared_stiffness(C, g, h, sigma, f[i], f[j])
 
 
 @njit(cache=True, error_model="numpy", inline="always")

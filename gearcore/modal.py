@@ -11,20 +11,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .geometry import geometry, mesh_frequency, nominal_load
 from .mesh import mean_stiffness
 from .motor import operating_speed
 from .params import GearboxParams
 
-__all__ = ["Modes", "modes", "stiffness_matrix", "natural_frequencies", "geometry"]
-
-
-def geometry(p):
-    """Base radii r1, r2 [m], ratio u [-] and base pitch p_b [m] (MODEL.md 3)."""
-    alpha = math.radians(p.pressure_angle_deg)
-    m = p.module_mm * 1e-3
-    r1 = m * p.z1 / 2 * math.cos(alpha)
-    r2 = m * p.z2 / 2 * math.cos(alpha)
-    return r1, r2, p.z2 / p.z1, 2 * math.pi * r1 / p.z1
+__all__ = ["Modes", "modes", "stiffness_matrix", "natural_frequencies"]
 
 
 def stiffness_matrix(k1, k2, C_mesh, r1, r2):
@@ -143,8 +135,8 @@ def modes(params=None, **overrides):
     nonzero = f_hz > 1e-6 * max(f_hz.max(), 1e-300)
     cand = np.where(nonzero, share, -1.0)
     mesh_mode = int(np.argmax(cand))
-    M_rN = p.load_factor * u * p.M_rated
+    M_rN = nominal_load(p.load_factor, u, p.M_rated)
     w_op = operating_speed(M_rN / u, p.n_sync_rpm, p.n_rated_rpm, p.M_rated, p.breakdown_ratio)
-    f_mesh = w_op * p.z1 / (2 * math.pi)
+    f_mesh = mesh_frequency(w_op, p.z1)
     return Modes(frequencies_hz=f_hz, shapes=V, mesh_mode=mesh_mode, mesh_energy_share=share,
                  C_m=C_m, f_mesh=f_mesh, w_op=w_op)

@@ -14,7 +14,9 @@ import math
 
 import numpy as np
 
+from .correlation import pearson
 from .figures import FAULT_WINDOW_T, FAULTY_TOOTH, FIGURE_PRESETS, FIXED_A, HEALTHY, figure_names
+from .geometry import mesh_frequency
 from .modal import modes
 from .params import GearboxParams, preset
 from .simulate import simulate
@@ -31,17 +33,6 @@ __all__ = [
 # ---------------------------------------------------------------------------
 # Measures of the paper's claims (docs/paper.md, "How we measure")
 # ---------------------------------------------------------------------------
-
-def pearson(a, b):
-    """Pearson correlation coefficient of two signals over their common finite samples. [-]"""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    ok = np.isfinite(a) & np.isfinite(b)
-    a = a[ok] - a[ok].mean()
-    b = b[ok] - b[ok].mean()
-    den = math.sqrt(float(a @ a) * float(b @ b))
-    return float(a @ b) / den if den > 0 else math.nan
-
 
 def mesh_periods(result):
     """Index of the mesh period (tooth-pair passage) of every sample, counted from 0.
@@ -274,7 +265,7 @@ def mesh_and_natural_peaks(result, signal, period=1, f_max=5000.0):
     t0, t1 = float(sel.t[0]), float(sel.t[-1])
     late = sel.select(t_min=0.5 * (t0 + t1))
     z1 = result.params.z1
-    f_mesh = float(np.mean(late.w2)) * z1 / (2 * math.pi)
+    f_mesh = float(mesh_frequency(np.mean(late.w2), z1))
     f, amp = line_spectrum(sel, signal)
     df = f[1] - f[0]
     near = np.abs(f - f_mesh) <= max(2.0, 2 * df)

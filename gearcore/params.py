@@ -28,6 +28,8 @@ import numpy as np
 import param
 
 from .figures import FIGURE_PRESETS
+from .geometry import gear_geometry
+from .motor import breakdown_slip, operating_slip
 
 __all__ = [
     "GearboxParams",
@@ -36,6 +38,8 @@ __all__ = [
     "presets",
     "check_conditions",
     "FAULT_KINDS",
+    "FAULT_RANGES",
+    "parse_A",
     "MAX_PARAMS_FILE_BYTES",
 ]
 
@@ -45,7 +49,10 @@ FAULT_KINDS = {
     "broken": {"tooth": int},
     "pitting": {"tooth": int, "depth_um": float, "start": float, "end": float},
 }
-_FAULT_RANGES = {
+#: The range of each number of a fault (MODEL.md section 8), inclusive: the stiffness
+#: factor left to a cracked tooth [-], the pit's depth [um] and its start and end as
+#: fractions of the mesh period [-].  The dashboard's fault sliders take their bounds here.
+FAULT_RANGES = {
     "factor": (0.0, 1.0),
     "depth_um": (0.0, 1000.0),
     "start": (0.0, 1.0),
@@ -183,6 +190,9 @@ def _q(default, bounds, unit, doc, *, step=None, inclusive=(True, True), log=Fal
     )
 
 
+_A_ALLOWED = "Parameter 'A' must be \"auto\" or a finite number >= 0 [N m], not {}."
+
+
 class _AutoOrNumber(param.Parameter):
     """``A``: the string "auto" or a non-negative number [N m]."""
 
@@ -190,9 +200,26 @@ class _AutoOrNumber(param.Parameter):
         if val == "auto" and isinstance(val, str):
             return
         if isinstance(val, bool) or not isinstance(val, numbers.Real) or not math.isfinite(val) or val < 0:
-            raise ValueError(
-                f"Parameter 'A' must be \"auto\" or a finite number >= 0 [N m], not {_short(val)}."
-            )
+            raise ValueError(_A_ALLOWED.format(_short(val)))
+
+
+def parse_A(text):
+    """The value of ``A`` from text (the command line, an address, a text box): "auto" or a number.
+
+    Only the reading: the number's range is checked by the declaration (`GearboxParams`).
+
+    Raises
+    ------
+    ValueError
+        Naming A and what is allowed, if the text is neither "auto" nor a number.
+    """
+    s = str(text).strip()
+    if s == "auto":
+        return "auto"
+    try:
+        return float(s)
+    except ValueError:
+        raise ValueError(_A_ALLOWED.format(_short(s))) from None
 
 
 def _validate_fault(i, fault, z1=None):
@@ -223,7 +250,7 @@ def _validate_fault(i, fault, z1=None):
                 raise ValueError(f"Parameter '{where}.tooth' = {_short(val)} is out of range; "
                                  f"allowed: 0 <= tooth <= {z1 - 1} (pinion teeth, z1 = {z1}).")
         else:
-            lo, hi = _FAULT_RANGES[key]
+            lo, hi = FAULT_RANGES[key]
             if not lo <= val <= hi:
                 raise ValueError(f"Parameter '{where}.{key}' = {_short(val)} is out of range; "
                                  f"allowed: {lo:g} <= {key} <= {hi:g}.")
@@ -569,12 +596,10 @@ def check_conditions(v):
         raise ValueError(f"Parameter 'load_factor' = {_short(v['load_factor'])} exceeds the motor's breakdown "
                          f"torque; allowed: load_factor < breakdown_ratio = {_short(v['breakdown_ratio'])} "
                          "(no operating point otherwise).")
-    # The operating point must turn the motor forwards: the Kloss slip at the load,
-    # s = s_b*(q - sqrt(q^2 - 1)) with q = breakdown_ratio/load_factor, below 1.
+    # The operating point must turn the motor forwards: the Kloss slip at the load
+    # (the torque load_factor*M_rated, breakdown at breakdown_ratio*M_rated) below 1.
     lam, lf = v["breakdown_ratio"], v["load_factor"]
-    s_n = 1.0 - v["n_rated_rpm"] / v["n_sync_rpm"]
-    q = lam / lf
-    s_op = s_n * (lam + math.sqrt(lam * lam - 1.0)) * (q - math.sqrt(q * q - 1.0))
+    s_op = operating_slip(lf, lam, breakdown_slip(v["n_sync_rpm"], v["n_rated_rpm"], lam))
     if not s_op < 1.0:
         raise ValueError(
             f"Parameters n_rated_rpm = {_short(v['n_rated_rpm'])}, n_sync_rpm = {_short(v['n_sync_rpm'])}, "
@@ -588,10 +613,7 @@ def check_conditions(v):
         _validate_fault(i, f, v["z1"])
     # Friction arms (section 7): every arm that carries load must be positive.
     alpha = math.radians(v["pressure_angle_deg"])
-    m = v["module_mm"] * 1e-3
-    r1 = m * v["z1"] / 2 * math.cos(alpha)
-    r2 = m * v["z2"] / 2 * math.cos(alpha)
-    p_b = 2 * math.pi * r1 / v["z1"]
+    r1, r2, _, p_b = gear_geometry(v["z1"], v["z2"], v["module_mm"], v["pressure_angle_deg"])
     pp = v["pitch_point"]
     need1 = (1 + pp - c) * p_b
     if not r1 * math.tan(alpha) > need1:

@@ -33,8 +33,8 @@ from bokeh.layouts import column, gridplot
 from bokeh.models import (ColumnDataSource, CustomJS, Div, HoverTool, LabelSet, Legend, LegendItem,
                           Line, Range1d, RangeTool, Segment, VSpan, WheelZoomTool)
 from bokeh.plotting import figure
-from numba import njit
 
+from .correlation import pearson
 from .params import GearboxParams
 
 __all__ = [
@@ -85,46 +85,6 @@ def x_scale(meta, x_unit):
     if x_unit == "T":
         return 1.0 / meta["T"]
     raise ValueError(f"x_unit = {x_unit!r}; allowed: 'ms' or 'T'.")
-
-
-@njit(cache=True, nogil=True)
-def _pearson(a, b):
-    # one pass over the common finite samples: sums of a, b and their products, centred on
-    # the first such sample (no cancellation for signals far from zero)
-    n = 0
-    a0 = b0 = 0.0
-    sa = sb = saa = sbb = sab = 0.0
-    for k in range(a.size):
-        x, y = a[k], b[k]
-        if not (math.isfinite(x) and math.isfinite(y)):
-            continue
-        if n == 0:
-            a0, b0 = x, y
-        x -= a0
-        y -= b0
-        n += 1
-        sa += x
-        sb += y
-        saa += x * x
-        sbb += y * y
-        sab += x * y
-    if n < 3:
-        return math.nan
-    cov = sab - sa * sb / n
-    va = saa - sa * sa / n
-    vb = sbb - sb * sb / n
-    if not (va > 0.0 and vb > 0.0):
-        return math.nan
-    return cov / math.sqrt(va * vb)
-
-
-def pearson(a, b):
-    """Pearson correlation coefficient of two arrays over their common finite samples."""
-    a = np.ascontiguousarray(a, dtype=np.float64)
-    b = np.ascontiguousarray(b, dtype=np.float64)
-    if a.shape != b.shape:
-        raise ValueError(f"pearson: arrays of different lengths ({a.size} and {b.size}).")
-    return float(_pearson(a.ravel(), b.ravel()))
 
 
 def _union(n, parts):

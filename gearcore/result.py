@@ -7,7 +7,7 @@ import numpy as np
 
 from .params import GearboxParams
 
-__all__ = ["Result", "SIGNALS", "SIGNAL_UNITS", "SUMMARY_SIGNALS"]
+__all__ = ["Result", "SIGNALS", "SIGNAL_UNITS", "SUMMARY_SIGNALS", "output_signals", "auto_A"]
 
 #: Output names (MODEL.md 11) in file order.
 SIGNALS = ("t", "Kd", "Da", "Dv", "Kd1", "Ad", "F", "F_t", "M1", "M_h", "M2",
@@ -37,6 +37,81 @@ SIGNAL_UNITS = {
 
 #: Signals summarised per period by `Result.summary` and ``gearcore simulate --summary``.
 SUMMARY_SIGNALS = ("Kd", "Da", "Dv", "Kd1", "Ad")
+
+
+def auto_A(Da, r1, period):
+    """The constant A of A_d when A = "auto": ``1.05*max(0, -min(Da*r1))`` over period 4 (MODEL.md 11).
+
+    Parameters
+    ----------
+    Da : ndarray
+        Circumferential acceleration difference at the samples. [m/s^2]
+    r1 : float
+        Pinion base radius. [m]
+    period : ndarray
+        Operating period of each sample (1-4). [-]
+
+    Returns
+    -------
+    A : float
+        [N m]; 0 when no sample lies in period 4.
+    """
+    sel = period == 4
+    return 1.05 * max(0.0, float(-np.min(Da[sel] * r1))) if sel.any() else 0.0
+
+
+def output_signals(t, period, out, Z, r1, r2, F_nom, M_motor, A):
+    """The signals of MODEL.md 11 from what the kernel gives at the samples.
+
+    Parameters
+    ----------
+    t : ndarray (n,)
+        Sample times. [s]
+    period : ndarray (n,)
+        Operating period of each sample (1-4). [-]
+    out : ndarray (n, 9)
+        `gearcore.kernel.sample_outputs`: F [N], F_t [N], M1, M_h, M2 [N m], dw2/dt,
+        dw3/dt [rad/s^2], tau [-], tooth [-].
+    Z : ndarray (n, 8)
+        The integrated states in the kernel's layout [phi2, q1, x, q3, w2, s1 = w1 - w2,
+        v = r1*w2 - r2*w3, s3 = w3 - w4] (see `gearcore.kernel`).
+    r1, r2 : float
+        Base radii. [m]
+    F_nom : float
+        Nominal static mesh force M_rN/r2. [N]
+    M_motor : float
+        The motor's nominal moment M_rN/u [N m]: where |M1 + M_h| is below 1e-6 of it,
+        there is no input moment to normalise by, and Kd1 and Ad are NaN.
+    A : "auto" or float
+        The constant of A_d [N m]; "auto": `auto_A`.
+
+    Returns
+    -------
+    signals : dict
+        Every name of `SIGNALS` -> ndarray (n,).
+    A : float
+        The constant of A_d used. [N m]
+    """
+    F, F_t, M1, M_h, M2, dw2, dw3 = (out[:, k] for k in range(7))
+    Da = r2 * dw3 - r1 * dw2
+    M_in = M1 + M_h
+    valid = np.abs(M_in) >= 1e-6 * M_motor
+    with np.errstate(divide="ignore", invalid="ignore"):
+        Kd1 = np.where(valid, F * r1 / M_in, np.nan)
+    A = auto_A(Da, r1, period) if A == "auto" else float(A)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        Ad = np.where(valid, (A + Da * r1) / M_in, np.nan)
+    # the speeds from the integrated states (as `gearcore.simulate.to_public`, column by column);
+    # Dv = r2*w3 - r1*w2 is -v itself
+    w2 = Z[:, 4].copy()
+    w3 = (r1 * Z[:, 4] - Z[:, 6]) / r2
+    signals = {
+        "t": t, "Kd": F / F_nom, "Da": Da, "Dv": -Z[:, 6],
+        "Kd1": Kd1, "Ad": Ad, "F": F, "F_t": F_t, "M1": M1, "M_h": M_h, "M2": M2,
+        "w1": Z[:, 4] + Z[:, 5], "w2": w2, "w3": w3, "w4": w3 - Z[:, 7],
+        "tau": out[:, 7], "tooth": out[:, 8].astype(np.int16), "period": period,
+    }
+    return signals, A
 
 
 def _jsonable(obj):

@@ -8,11 +8,12 @@ from types import SimpleNamespace
 import numpy as np
 
 from . import kernel as K
+from .geometry import geometry, mesh_period, nominal_load
 from .mesh import mean_stiffness, mesh_stiffness, tooth_error, tooth_errors
-from .modal import geometry, modes, natural_frequencies, stiffness_matrix
+from .modal import modes, natural_frequencies, stiffness_matrix
 from .motor import breakdown_slip
 from .params import GearboxParams
-from .result import Result
+from .result import Result, output_signals
 from .scenarios import MODE_FULL, MODE_STEADY, SCENARIOS, period_of, sample_times
 
 __all__ = ["simulate", "SimulationError", "SimulationCancelled", "derived", "DERIVED_FROM", "pack",
@@ -83,10 +84,10 @@ def _derived(key):
     # from the DERIVED_FROM values alone: reading any other parameter fails here at once
     p = SimpleNamespace(**dict(zip(DERIVED_FROM, key)))
     r1, r2, u, p_b = geometry(p)
-    M_rN = p.load_factor * u * p.M_rated
+    M_rN = nominal_load(p.load_factor, u, p.M_rated)
     md = modes(p)
     w_op = md.w_op
-    T = 2 * math.pi / (w_op * p.z1)
+    T = mesh_period(w_op, p.z1)
     # shortest natural period, with the full double-contact stiffness C
     Kmax = stiffness_matrix(p.k1, p.k2, p.C, r1, r2)
     f_max = float(natural_frequencies(Kmax, np.diag([p.I_s, p.I_1p, p.I_2p, p.I_m]))[0].max())
@@ -429,32 +430,11 @@ def simulate(params=None, scenario="steady", *, rtol=DEFAULT_RTOL, max_seconds=D
                            h_max=h_max, max_steps=max_steps, max_seconds=max_seconds,
                            progress=progress, wall0=wall0)
     out = _kernel_outputs(P, e, f, pits, t_out, Z)
-    F, F_t, M1, M_h, M2, dw2, dw3 = (out[:, k] for k in range(7))
-    Da = r2 * dw3 - r1 * dw2
     if scenario == "steady":
         period = np.full(n, 4, dtype=np.int8)
     else:
         period = period_of(t_out, p.t_runup, p.t_free, p.t_ramp)
-    M_in = M1 + M_h
-    valid = np.abs(M_in) >= 1e-6 * d["M_rN"] / d["u"]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        Kd1 = np.where(valid, F * r1 / M_in, np.nan)
-    if p.A == "auto":
-        sel = period == 4
-        A = 1.05 * max(0.0, float(-np.min(Da[sel] * r1))) if sel.any() else 0.0
-    else:
-        A = float(p.A)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        Ad = np.where(valid, (A + Da * r1) / M_in, np.nan)
-    # the speeds from the integrated states (as `to_public`, column by column)
-    w2 = Z[:, 4].copy()
-    w3 = (r1 * Z[:, 4] - Z[:, 6]) / r2
-    signals = {
-        "t": t_out, "Kd": F / d["F_nom"], "Da": Da, "Dv": -Z[:, 6],
-        "Kd1": Kd1, "Ad": Ad, "F": F, "F_t": F_t, "M1": M1, "M_h": M_h, "M2": M2,
-        "w1": Z[:, 4] + Z[:, 5], "w2": w2, "w3": w3, "w4": w3 - Z[:, 7],
-        "tau": out[:, 7], "tooth": out[:, 8].astype(np.int16), "period": period,
-    }
+    signals, A = output_signals(t_out, period, out, Z, r1, r2, d["F_nom"], d["M_rN"] / d["u"], p.A)
     meta = {k: v for k, v in d.items() if k != "f_max_hz"}
     meta.update({
         "scenario": scenario,

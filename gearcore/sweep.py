@@ -43,6 +43,7 @@ import numpy as np
 from .indicators import INDICATORS, condition_indicators, run_length
 from .iso6336 import dynamic_factor, inputs_from_params
 from .modal import modes
+from .motor import rated_speed_keeping_slip
 from .params import GearboxParams, preset
 from .result import SUMMARY_SIGNALS
 from .scenarios import SCENARIOS
@@ -741,7 +742,10 @@ def resonance_points(base=None, N=None):
     pts = []
     for n in N:
         s = float(n) / N0
-        pts.append({"n_sync_rpm": round(p.n_sync_rpm * s, 6), "n_rated_rpm": round(p.n_rated_rpm * s, 6)})
+        n_sync = p.n_sync_rpm * s
+        pts.append({"n_sync_rpm": round(n_sync, 6),
+                    "n_rated_rpm": round(rated_speed_keeping_slip(n_sync, p.n_sync_rpm,
+                                                                  p.n_rated_rpm), 6)})
     return values, pts
 
 

@@ -403,3 +403,49 @@ def test_friction_continuous_across_mesh_periods():
             end = _friction(2e4, 1.0 - 1e-12, i, f, w2, w3)
             start = _friction(2e4, 0.0, (i + 1) % Z1, f, w2, w3)
             assert_allclose(end, start, rtol=1e-7, atol=1e-9)
+
+
+# --- the equations shared by the kernel and the Python side -----------------------------
+
+def test_shared_stiffness_hand_value():
+    """Csz = C*(1 - g*h)*(sigma*f_i + (1 - sigma)*f_j), by hand."""
+    from gearcore.mesh import shared_stiffness
+    assert shared_stiffness(2e9, 0.3, 1.0, 0.75, 0.5, 1.0) == pytest.approx(2e9 * 0.7 * 0.625, rel=1e-15)
+    assert shared_stiffness(2e9, 0.3, 0.0, 0.5, 1.0, 1.0) == pytest.approx(2e9, rel=1e-15)
+
+
+def test_gear_geometry_hand_values():
+    """Base radii m*z/2*cos(alpha), ratio z2/z1, base pitch 2*pi*r1/z1 (docs/model.md 3)."""
+    from gearcore.geometry import gear_geometry
+    r1, r2, u, p_b = gear_geometry(20, 40, 3.0, 20.0)
+    assert r1 == pytest.approx(0.030 * 0.9396926207859084, rel=1e-14)
+    assert r2 == pytest.approx(2 * r1, rel=1e-14)
+    assert u == 2.0
+    assert p_b == pytest.approx(math.pi * 3e-3 * 0.9396926207859084, rel=1e-14)
+
+
+def test_mesh_period_and_frequency_are_inverse_and_match_hand_value():
+    """980 rpm on 20 teeth: 326.67 mesh periods a second."""
+    from gearcore.geometry import mesh_frequency, mesh_period
+    w = 2 * math.pi * 980 / 60
+    assert mesh_frequency(w, 20) == pytest.approx(980 * 20 / 60, rel=1e-14)
+    assert mesh_period(w, 20) * mesh_frequency(w, 20) == pytest.approx(1.0, rel=1e-15)
+
+
+def test_operating_slip_gives_the_torque_asked_for():
+    """On the Kloss curve, the torque at the operating slip is the torque asked for."""
+    from gearcore.motor import operating_slip
+    s_b = breakdown_slip(1000.0, 980.0, 2.5)
+    M_b = 2.5 * 1900.0
+    for M in (100.0, 1900.0, 4000.0):
+        s = operating_slip(M, M_b, s_b)
+        assert 0 < s < s_b
+        w0 = 2 * math.pi * 1000.0 / 60
+        assert kloss_torque(w0 * (1 - s), w0, s_b, M_b) == pytest.approx(M, rel=1e-12)
+
+
+def test_rated_speed_keeping_slip_keeps_the_rated_slip():
+    from gearcore.motor import rated_speed_keeping_slip
+    n = rated_speed_keeping_slip(1500.0, 1000.0, 980.0)
+    assert n == pytest.approx(1470.0, rel=1e-15)
+    assert 1 - n / 1500.0 == pytest.approx(1 - 980.0 / 1000.0, rel=1e-13)

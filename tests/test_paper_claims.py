@@ -543,3 +543,13 @@ def test_measure_all_numbers_are_finite():
             yield v
 
     assert all(math.isfinite(x) for x in flat(m))
+
+
+def test_figures_default_mesh_period_is_the_default_drives():
+    """gearcore.figures holds the default drive's mesh period as a number (it imports
+    nothing); it must be the T the model computes for the defaults (2*pi/(w_op*z1))."""
+    from gearcore.figures import DEFAULT_MESH_PERIOD_S
+    from gearcore.simulate import derived
+    assert DEFAULT_MESH_PERIOD_S == pytest.approx(derived(gearcore.GearboxParams())["T"], rel=1e-12)
+    assert DEFAULT_MESH_PERIOD_S == pytest.approx(60.0 / (980.0 * 20), rel=1e-12)
+

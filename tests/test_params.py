@@ -738,3 +738,26 @@ def test_meta_no_mutable_default_arguments():
             if isinstance(par.default, (list, dict, set, bytearray)):
                 bad.append(f"{qual}({par.name}=...)")
     assert not bad, bad
+
+
+def test_parse_A_reads_auto_and_numbers_and_names_A_otherwise():
+    from gearcore.params import parse_A
+    assert parse_A("auto") == "auto"
+    assert parse_A(" auto ") == "auto"
+    assert parse_A("12.5") == 12.5
+    with pytest.raises(ValueError, match=r"Parameter 'A' must be \"auto\" or a finite number"):
+        parse_A("lots")
+
+
+@pytest.mark.parametrize("key", ["factor", "depth_um", "start", "end"])
+def test_fault_ranges_are_the_bounds_the_declaration_enforces(key):
+    """FAULT_RANGES (what the dashboard's fault sliders span) is what a fault is checked against."""
+    from gearcore.params import FAULT_RANGES
+    lo, hi = FAULT_RANGES[key]
+    base = ({"kind": "stiffness", "tooth": 1, "factor": 0.5} if key == "factor" else
+            {"kind": "pitting", "tooth": 1, "depth_um": 10.0, "start": 0.2, "end": 0.8})
+    edge = {"factor": hi, "depth_um": hi, "start": lo, "end": hi}[key]
+    GearboxParams(faults=[{**base, key: edge}])
+    outside = hi + 1e-9 if key != "start" else lo - 1e-9
+    with pytest.raises(ValueError, match=rf"faults\[0\]\.{key}.*allowed: {lo:g} <= {key} <= {hi:g}"):
+        GearboxParams(faults=[{**base, key: outside}])
