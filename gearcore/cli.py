@@ -612,7 +612,7 @@ def _cmd_fit(args, out):
     u = res.uncertainty
     out.write(f"record: {measured.revolutions} revolutions at {res.speed_rpm:.1f} rpm, noise left in "
               f"the average {measured.noise_rms:.3g} m/s^2 rms\n")
-    out.write(f"teeth numbered as MODEL.md 3: the tach edge marks pinion tooth "
+    out.write(f"teeth numbered as docs/model.md 3: the tach edge marks pinion tooth "
               f"{args.tach_offset_teeth:g} entering mesh"
               + (" (no tach: numbering from the record's first sample, arbitrary)\n"
                  if args.rpm is not None else "\n"))

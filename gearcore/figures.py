@@ -14,7 +14,7 @@ Each entry of `FIGURE_PRESETS`:
 ``scenario``
     ``"steady"`` or ``"full"``: the run the figure needs.
 ``params``
-    Changes from the default parameter set (MODEL.md section 13).
+    Changes from the default parameter set (docs/model.md section 13).
 ``figure``, ``caption``
     The paper's figure ("Fig. 9") and our short caption of it.
 ``panels``

@@ -100,7 +100,7 @@ class FitError(ValueError):
 
 
 def fault_list(family, tooth, severity, params):
-    """The `faults` entry of one candidate (MODEL.md 8)."""
+    """The `faults` entry of one candidate (docs/model.md 8)."""
     tooth = int(tooth)
     if family == "healthy":
         return []
@@ -351,7 +351,7 @@ def refine_severity(comparison, params, family, tooth, start, lo, hi, max_second
 
 
 def model_speed_rpm(params):
-    """The model's steady operating speed of the pinion (MODEL.md 10). [rpm]"""
+    """The model's steady operating speed of the pinion (docs/model.md 10). [rpm]"""
 
     return float(derived(SimpleNamespace(**params))["n_op_rpm"])
 

@@ -1,4 +1,4 @@
-"""Tooth friction of both pairs in contact (paper Eq. 2, Figs. 7b and 8c; MODEL.md 7)."""
+"""Tooth friction of both pairs in contact (paper Eq. 2, Figs. 7b and 8c; docs/model.md 7)."""
 
 import math
 
@@ -10,7 +10,7 @@ __all__ = ["friction_moments"]
 @njit(cache=True, error_model="numpy", inline="always")
 def friction_moments(F, tau, i, j, leaving, sigma, f, w2, w3, r1, r2, tan_alpha, p_b,
                      pitch_point, mu, v_eps):
-    """Friction moments M_tz1 (pinion) and M_tz2 (wheel) of the two pairs (MODEL.md 7).
+    """Friction moments M_tz1 (pinion) and M_tz2 (wheel) of the two pairs (docs/model.md 7).
 
     The elastic force splits by stiffness, ``F_i = F*sigma*f_i/(sigma*f_i +
     (1-sigma)*f_j)``, ``F_j = F - F_i``.  A pair whose contact lies ``s`` from the

@@ -1,6 +1,6 @@
 """The gear's geometry and the quantities every part of the model derives from it.
 
-MODEL.md section 3 (geometry) and section 10 (nominal load, mesh period).  Plain
+docs/model.md section 3 (geometry) and section 10 (nominal load, mesh period).  Plain
 functions of explicit inputs, SI inside; `geometry` reads them from a parameter set.
 This module imports nothing of gearcore, so the parameter declaration can use it too.
 """
@@ -11,7 +11,7 @@ __all__ = ["gear_geometry", "geometry", "nominal_load", "mesh_frequency", "mesh_
 
 
 def gear_geometry(z1, z2, module_mm, pressure_angle_deg):
-    """Base radii, ratio and base pitch of the gear pair (MODEL.md 3).
+    """Base radii, ratio and base pitch of the gear pair (docs/model.md 3).
 
     ``r1 = m*z1/2*cos(alpha)``, ``r2 = m*z2/2*cos(alpha)``, ``u = z2/z1``,
     ``p_b = 2*pi*r1/z1``.
@@ -48,7 +48,7 @@ def geometry(p):
 
 
 def nominal_load(load_factor, u, M_rated):
-    """Nominal load moment at the driven machine ``M_rN = load_factor*u*M_rated`` (MODEL.md 10).
+    """Nominal load moment at the driven machine ``M_rN = load_factor*u*M_rated`` (docs/model.md 10).
 
     Parameters
     ----------
@@ -68,7 +68,7 @@ def nominal_load(load_factor, u, M_rated):
 
 
 def mesh_period(w_pinion, z1):
-    """Mesh period ``T = 2*pi/(w*z1)`` of a pinion turning at `w_pinion` (MODEL.md 10).
+    """Mesh period ``T = 2*pi/(w*z1)`` of a pinion turning at `w_pinion` (docs/model.md 10).
 
     At the operating speed w_op this is the nominal mesh period T.  Works on arrays too.
 

@@ -13,7 +13,7 @@ kernel integrates
     z = [phi2, q1 = phi1 - phi2, x = r1*phi2 - r2*phi3, q3 = phi3 - phi4,
          w2, s1 = w1 - w2, v = r1*w2 - r2*w3, s3 = w3 - w4]
 
-a linear change of variables of MODEL.md 2's y: the shaft twists, the mesh
+a linear change of variables of docs/model.md 2's y: the shaft twists, the mesh
 displacement x and their rates are integrated as themselves, and phi2 (needed
 only for the mesh position tau) gets an absolute tolerance.  The rates matter as
 much as the displacements: the mesh velocity v makes the damping force C_h*v and
@@ -81,7 +81,7 @@ FREE = 2  # contact mode: decided by the state (Eq. 4); 1, 0, -1 hold one contac
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
 def forces_in_segment(t, z, p, e, f, pits, pom_cap, cmode):
-    """All moments and forces at state z (paper Eq. 2-4; MODEL.md 2, 4, 7, 9, 10).
+    """All moments and forces at state z (paper Eq. 2-4; docs/model.md 2, 4, 7, 9, 10).
 
     ``pom_cap`` and ``cmode`` hold the right-hand side on one smooth piece while a step
     is aimed at a kink or a contact change: the mesh position is taken as at most
@@ -164,7 +164,7 @@ def _dense(m, th, h, z, y5, k1, k3, k4, k5, k6, k7):
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
 def motion(z, p, F, F_t, M1, M_h, M2, M_s, M_r, M_tz1, M_tz2, dz):
-    """Equations of motion (paper Eq. 2-3; MODEL.md 2) for given forces; writes dz.
+    """Equations of motion (paper Eq. 2-3; docs/model.md 2) for given forces; writes dz.
 
     Returns the angular accelerations (dw1/dt, dw2/dt, dw3/dt, dw4/dt).
     """
@@ -188,7 +188,7 @@ def motion(z, p, F, F_t, M1, M_h, M2, M_s, M_r, M_tz1, M_tz2, dz):
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, nogil=True)
 def rhs_in_segment(t, z, p, e, f, pits, dz, pom_cap, cmode):
-    """Equations of motion (paper Eq. 2-3; MODEL.md 2) in the integrated variables; writes dz.
+    """Equations of motion (paper Eq. 2-3; docs/model.md 2) in the integrated variables; writes dz.
 
     ``pom_cap`` and ``cmode`` as in `forces_in_segment`.
     """
@@ -199,7 +199,7 @@ def rhs_in_segment(t, z, p, e, f, pits, dz, pom_cap, cmode):
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, nogil=True)
 def rhs(t, z, p, e, f, pits, dz):
-    """Equations of motion (paper Eq. 2-3; MODEL.md 2) in the integrated variables; writes dz."""
+    """Equations of motion (paper Eq. 2-3; docs/model.md 2) in the integrated variables; writes dz."""
     rhs_in_segment(t, z, p, e, f, pits, dz, math.inf, FREE)
 
 
@@ -478,7 +478,7 @@ def integrate(t, z, h, k1, t_out, i_out, i_stop, Y, p, e, f, pits, brk, rtol, at
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, nogil=True)
 def sample_outputs(t_out, Y, p, e, f, pits, out):
-    """Forces and accelerations at each sample, from the equations of motion (MODEL.md 11).
+    """Forces and accelerations at each sample, from the equations of motion (docs/model.md 11).
 
     ``Y`` holds the integrated states z (the kernel's own layout).
 

@@ -696,7 +696,7 @@ def error_function_revolution(params, n=48, first_tooth=0):
     """The tooth error function E_r over one pinion revolution, as the run meets it.
 
     Tooth pair i (i = first_tooth, first_tooth + 1, ... modulo z1) is in mesh during mesh
-    period k = 0 .. z1-1; E_r(tau, i) = e_i * shape(tau; a_e) minus any pit (MODEL.md 6, 8;
+    period k = 0 .. z1-1; E_r(tau, i) = e_i * shape(tau; a_e) minus any pit (docs/model.md 6, 8;
     `gearcore.mesh.tooth_error`).
 
     Returns

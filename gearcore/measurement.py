@@ -13,7 +13,7 @@ per pinion tooth.
 Conventions (docs/measurements.md)
 ----------------------------------
 - A tachometer pulse's rising edge marks the moment pinion tooth 0 begins its
-  mesh period: MODEL.md 3's tooth index, phi2 = 2*pi*k.  ``tach_offset_teeth=X``
+  mesh period: docs/model.md 3's tooth index, phi2 = 2*pi*k.  ``tach_offset_teeth=X``
   says that the edge marks tooth X instead (X may be fractional); the average
   is then turned by X teeth so its angle is phi2 again.
 - With ``pulses_per_rev`` N > 1 the first edge of the record counts as the
@@ -550,7 +550,7 @@ class MeasuredAverage:
     Attributes
     ----------
     angle : ndarray
-        Pinion angle phi2 of each average sample (MODEL.md 3's tooth numbering). [rad]
+        Pinion angle phi2 of each average sample (docs/model.md 3's tooth numbering). [rad]
     x : ndarray
         The average. [m/s^2]
     per_revolution : ndarray (N, M)
@@ -610,7 +610,7 @@ def _turn(x, teeth, z1):
 def tooth_energy(difference, z1):
     """Share of the difference signal's energy in each pinion tooth's mesh period. [-]
 
-    Tooth k's period is phi2 in [2*pi*k/z1, 2*pi*(k+1)/z1) (MODEL.md 3).
+    Tooth k's period is phi2 in [2*pi*k/z1, 2*pi*(k+1)/z1) (docs/model.md 3).
     """
     d = np.asarray(difference, dtype=float)
     M = d.size
@@ -831,7 +831,7 @@ def synthetic_record(params, revolutions=25, *, fs=25600.0, path=((2300.0, 0.06)
     seed : int
         Seed of the random parts.
     tach_offset_teeth : float
-        The tach edge marks this tooth entering mesh (0: the convention of MODEL.md 3). [-]
+        The tach edge marks this tooth entering mesh (0: the convention of docs/model.md 3). [-]
     result : gearcore.Result, optional
         A steady run of `params` to reuse (at least `revolutions` + 2 long);
         the record is cut from its start.

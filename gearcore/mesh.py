@@ -1,6 +1,6 @@
 """The mesh: stiffness, load sharing, tooth errors, pitting and the backlash force.
 
-MODEL.md sections 3-6 and 8; paper Eq. 1, Eq. 4 and Fig. 8(a, b).  Every
+docs/model.md sections 3-6 and 8; paper Eq. 1, Eq. 4 and Fig. 8(a, b).  Every
 function here is small and pure and compiled with numba, so that the solver's
 kernel calls exactly these functions and a user can call them from Python
 with scalars to plot or check one shape.
@@ -29,7 +29,7 @@ __all__ = [
 
 @njit(cache=True, error_model="numpy", inline="always")
 def mesh_position(phi2, z1):
-    """Position inside the mesh period and the tooth pair in mesh (MODEL.md 3).
+    """Position inside the mesh period and the tooth pair in mesh (docs/model.md 3).
 
     Parameters
     ----------
@@ -56,7 +56,7 @@ def mesh_position(phi2, z1):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def single_contact_pulse(tau, a_k, b_k, c_k):
-    """Single-contact pulse h(tau) of the stiffness function (paper Fig. 8a; MODEL.md 5).
+    """Single-contact pulse h(tau) of the stiffness function (paper Fig. 8a; docs/model.md 5).
 
     0 in double contact, rising linearly from ``a_k`` to 1 at ``b_k``, 1 until
     ``c_k``, falling linearly to 0 at ``c_k + (b_k - a_k)``; ``a_k == b_k``
@@ -88,7 +88,7 @@ def single_contact_pulse(tau, a_k, b_k, c_k):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def load_sharing(tau, i, z1, a_k, b_k, c_k, f):
-    """Load sharing between the pair in mesh and its neighbour (MODEL.md 8).
+    """Load sharing between the pair in mesh and its neighbour (docs/model.md 8).
 
     Pair ``i`` shares the load with the leaving pair ``j = i-1`` before the
     middle of single contact ``tau_m = (b_k + c_k)/2`` and with the entering
@@ -133,7 +133,7 @@ def load_sharing(tau, i, z1, a_k, b_k, c_k, f):
 def shared_stiffness(C, g, h, sigma, f_i, f_j):
     """Mesh stiffness from the load sharing: ``Csz = C*(1 - g*h)*(sigma*f_i + (1 - sigma)*f_j)``.
 
-    MODEL.md 5 and 8.  The one place of the equation: `mesh_stiffness` and the
+    docs/model.md 5 and 8.  The one place of the equation: `mesh_stiffness` and the
     kernel's forces (after their `load_sharing`) both call it.
 
     Parameters
@@ -159,7 +159,7 @@ def shared_stiffness(C, g, h, sigma, f_i, f_j):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def mesh_stiffness(tau, i, z1, C, g, a_k, b_k, c_k, f):
-    """Mesh stiffness Csz(tau, i) (paper Fig. 8a; MODEL.md 5 and 8).
+    """Mesh stiffness Csz(tau, i) (paper Fig. 8a; docs/model.md 5 and 8).
 
     ``Csz = C*(1 - g*h(tau)) * (sigma*f_i + (1 - sigma)*f_j)``; for a healthy
     gear (all f = 1) this is ``C*(1 - g*h(tau))``.
@@ -192,7 +192,7 @@ def mesh_stiffness(tau, i, z1, C, g, a_k, b_k, c_k, f):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def error_shape(tau, a_e):
-    """Triangular error function over one mesh period (paper Fig. 8b; MODEL.md 6).
+    """Triangular error function over one mesh period (paper Fig. 8b; docs/model.md 6).
 
     Rises from 0 at tau = 0 to 1 at tau = ``a_e`` and falls back to 0 at tau = 1.
 
@@ -215,7 +215,7 @@ def error_shape(tau, a_e):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def pitting_window(tau, s0, s1):
-    """Shape of a pit over the mesh period (MODEL.md 8).
+    """Shape of a pit over the mesh period (docs/model.md 8).
 
     ``w = min(1, (tau - s0)/0.02, (s1 - tau)/0.02)`` for s0 < tau < s1, 0 elsewhere.
 
@@ -238,7 +238,7 @@ def pitting_window(tau, s0, s1):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def pitting_depth(tau, i, pits):
-    """Total pit depth of tooth pair ``i`` at ``tau`` (MODEL.md 8: pits on one tooth add).
+    """Total pit depth of tooth pair ``i`` at ``tau`` (docs/model.md 8: pits on one tooth add).
 
     Parameters
     ----------
@@ -263,7 +263,7 @@ def pitting_depth(tau, i, pits):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def tooth_error(tau, i, e, a_e, pits):
-    """Displacement error Er(tau, i) of pair ``i`` (paper Eq. 1, Fig. 8b; MODEL.md 6, 8).
+    """Displacement error Er(tau, i) of pair ``i`` (paper Eq. 1, Fig. 8b; docs/model.md 6, 8).
 
     Parameters
     ----------
@@ -287,7 +287,7 @@ def tooth_error(tau, i, e, a_e, pits):
 
 
 def tooth_errors(e1_um, r, seed, z1):
-    """Per-tooth error amplitudes e_i = [1 - r*(1 - l_i)]*e1 (paper Eq. 1; MODEL.md 6).
+    """Per-tooth error amplitudes e_i = [1 - r*(1 - l_i)]*e1 (paper Eq. 1; docs/model.md 6).
 
     Parameters
     ----------
@@ -311,7 +311,7 @@ def tooth_errors(e1_um, r, seed, z1):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def backlash_force(x, l, Er, Csz):
-    """Elastic inter-teeth force with backlash (paper Eq. 4; MODEL.md 4).
+    """Elastic inter-teeth force with backlash (paper Eq. 4; docs/model.md 4).
 
     ``F = Csz * max(x - l + Er, min(x + l + Er, 0))``: zero while
     ``|x + Er| < l``, positive on the drive side, negative on the back side.
@@ -336,7 +336,7 @@ def backlash_force(x, l, Er, Csz):
 
 
 def mean_stiffness(C, g, a_k, b_k, c_k):
-    """Mean of the healthy stiffness C*(1 - g*h) over a mesh period (MODEL.md 12). [N/m]
+    """Mean of the healthy stiffness C*(1 - g*h) over a mesh period (docs/model.md 12). [N/m]
 
     The pulse h has area (c_k - b_k) + (b_k - a_k) = c_k - a_k over one period.
     """

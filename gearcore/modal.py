@@ -1,4 +1,4 @@
-"""Linear modal analysis of the four-inertia model (MODEL.md 12).
+"""Linear modal analysis of the four-inertia model (docs/model.md 12).
 
 Undamped, teeth in contact, mean mesh stiffness C_m, no motor slope and no
 friction.  The mesh mode is the one whose mesh strain energy is the largest
@@ -59,7 +59,7 @@ def natural_frequencies(K, M):
 
 @dataclass(frozen=True)
 class Modes:
-    """Result of the modal analysis (MODEL.md 12)."""
+    """Result of the modal analysis (docs/model.md 12)."""
 
     #: Natural frequencies, ascending (the first is the rigid-body mode, 0). [Hz]
     frequencies_hz: np.ndarray
@@ -106,7 +106,7 @@ class Modes:
 
 
 def modes(params=None, **overrides):
-    """Natural frequencies, mesh mode, T_n and resonance ratio (MODEL.md 12).
+    """Natural frequencies, mesh mode, T_n and resonance ratio (docs/model.md 12).
 
     Parameters
     ----------

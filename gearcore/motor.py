@@ -1,4 +1,4 @@
-"""Induction motor: Kloss characteristic and operating point (MODEL.md 9, 10)."""
+"""Induction motor: Kloss characteristic and operating point (docs/model.md 9, 10)."""
 
 import math
 
@@ -10,7 +10,7 @@ __all__ = ["kloss_torque", "breakdown_slip", "operating_slip", "operating_speed"
 
 @njit(cache=True, error_model="numpy", inline="always")
 def kloss_torque(w1, w0, s_b, M_b):
-    """Motor torque by Kloss's formula (MODEL.md 9).
+    """Motor torque by Kloss's formula (docs/model.md 9).
 
     ``M_s = 2*M_b*s*s_b/(s^2 + s_b^2)`` with slip ``s = (w0 - w1)/w0``.
 
@@ -35,14 +35,14 @@ def kloss_torque(w1, w0, s_b, M_b):
 
 
 def breakdown_slip(n_sync_rpm, n_rated_rpm, breakdown_ratio):
-    """Breakdown slip ``s_b = s_n*(lambda + sqrt(lambda^2 - 1))`` (MODEL.md 9). [-]"""
+    """Breakdown slip ``s_b = s_n*(lambda + sqrt(lambda^2 - 1))`` (docs/model.md 9). [-]"""
     s_n = 1.0 - n_rated_rpm / n_sync_rpm
     lam = breakdown_ratio
     return s_n * (lam + math.sqrt(lam * lam - 1.0))
 
 
 def operating_slip(M, M_b, s_b):
-    """Slip where the Kloss torque equals ``M``, on the stable branch (MODEL.md 10). [-]
+    """Slip where the Kloss torque equals ``M``, on the stable branch (docs/model.md 10). [-]
 
     The smaller root ``s = s_b*(q - sqrt(q^2 - 1))``, ``q = M_b/M``, of the Kloss
     quadratic; it needs 0 < M < M_b (checked by the callers).
@@ -65,7 +65,7 @@ def rated_speed_keeping_slip(n_sync_rpm, n_sync_rpm_before, n_rated_rpm_before):
 
     A change of the synchronous speed alone (a motor with another number of pole pairs,
     or one fed at another frequency) keeps its rated slip, so the rated speed follows:
-    ``n_rated = n_sync*(n_rated_before/n_sync_before)`` (MODEL.md 9).  The
+    ``n_rated = n_sync*(n_rated_before/n_sync_before)`` (docs/model.md 9).  The
     dashboard's n_sync slider and the speed sweeps (`gearcore.sweep.resonance_points`)
     move both speeds so.
 
@@ -80,7 +80,7 @@ def rated_speed_keeping_slip(n_sync_rpm, n_sync_rpm_before, n_rated_rpm_before):
 
 
 def operating_speed(M, n_sync_rpm, n_rated_rpm, M_rated, breakdown_ratio):
-    """Motor speed where the Kloss torque equals ``M`` on the stable branch (MODEL.md 10).
+    """Motor speed where the Kloss torque equals ``M`` on the stable branch (docs/model.md 10).
 
     Solves ``M_s(w) = M`` between the breakdown speed and w0: the smaller root
     ``s = s_b*(M_b/M - sqrt((M_b/M)^2 - 1))`` of the Kloss quadratic.

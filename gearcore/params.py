@@ -1,7 +1,7 @@
-"""Every parameter of the model, declared once (MODEL.md, sections 3-13).
+"""Every parameter of the model, declared once (docs/model.md, sections 3-13).
 
 `GearboxParams` is the single declaration of the model's inputs: name, default
-(MODEL.md section 13), bounds (the physically sensible range a slider offers),
+(docs/model.md section 13), bounds (the physically sensible range a slider offers),
 unit and a one-line doc.  The API, the JSON files, the command line and the
 dashboard's widgets are all generated from it.
 
@@ -43,13 +43,13 @@ __all__ = [
     "MAX_PARAMS_FILE_BYTES",
 ]
 
-#: Fault kinds of MODEL.md section 8 and the keys each takes.
+#: Fault kinds of docs/model.md section 8 and the keys each takes.
 FAULT_KINDS = {
     "stiffness": {"tooth": int, "factor": float},
     "broken": {"tooth": int},
     "pitting": {"tooth": int, "depth_um": float, "start": float, "end": float},
 }
-#: The range of each number of a fault (MODEL.md section 8), inclusive: the stiffness
+#: The range of each number of a fault (docs/model.md section 8), inclusive: the stiffness
 #: factor left to a cracked tooth [-], the pit's depth [um] and its start and end as
 #: fractions of the mesh period [-].  The dashboard's fault sliders take their bounds here.
 FAULT_RANGES = {
@@ -260,7 +260,7 @@ def _validate_fault(i, fault, z1=None):
 
 
 class _Faults(param.List):
-    """The list of local faults (MODEL.md section 8)."""
+    """The list of local faults (docs/model.md section 8)."""
 
     def _validate(self, val):
         if not isinstance(val, list):
@@ -273,7 +273,7 @@ class _Faults(param.List):
 
 
 class GearboxParams(param.Parameterized):
-    """Parameters of the four-inertia torsional gearbox model (MODEL.md section 13).
+    """Parameters of the four-inertia torsional gearbox model (docs/model.md section 13).
 
     Every value is SI unless the name ends in a unit (``_um``, ``_rpm``,
     ``_deg``, ``_mm``).  Construct with keywords, ``from_dict`` or
@@ -632,7 +632,7 @@ def check_conditions(v):
 
 
 # ---------------------------------------------------------------------------
-# Named parameter sets (MODEL.md section 13)
+# Named parameter sets (docs/model.md section 13)
 # ---------------------------------------------------------------------------
 #: The named parameter sets: name -> {"doc": one line, "scenario": the default scenario,
 #: "params": changes from the defaults}.  "default" and "chaari2012" are defined here;
@@ -640,7 +640,7 @@ def check_conditions(v):
 #: (which adds the panels to draw).  `preset` looks a name up; `presets` lists them.
 PRESETS = {
     "default": {
-        "doc": "Industrial 200 kW, 1000 rpm drive, healthy gear, under resonance (MODEL.md 13).",
+        "doc": "Industrial 200 kW, 1000 rpm drive, healthy gear, under resonance (docs/model.md 13).",
         "scenario": "steady",
         "params": {},
     },

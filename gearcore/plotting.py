@@ -1,4 +1,4 @@
-"""Bokeh figures of the five outputs of MODEL.md section 11: K_d, Δa, Δv, K_d1 and A_d.
+"""Bokeh figures of the five outputs of docs/model.md section 11: K_d, Δa, Δv, K_d1 and A_d.
 
 One module builds the panels for the dashboard (``app/views.py``) and for a
 still image (`render_png`, used by the dashboard's PNG export and by the
@@ -55,7 +55,7 @@ PANELS = (
 )
 #: x unit -> axis label.
 X_UNITS = {"ms": "time t [ms]", "T": "time t/T [mesh periods]"}
-#: Operating period -> label (MODEL.md 10).
+#: Operating period -> label (docs/model.md 10).
 PERIOD_NAMES = {1: "1 run-up", 2: "2 free rotation", 3: "3 rising load", 4: "4 constant load"}
 #: A window holding at most this many samples is drawn at full resolution.
 FULL_RESOLUTION_LIMIT = 20_000
@@ -487,7 +487,7 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
                                np.asarray(rs[k][q0:q1], dtype=float))
     parted = math.nan
     if "F" in sig and v1 > v0:
-        # teeth parted: no force between the teeth (backlash open), MODEL.md 5
+        # teeth parted: no force between the teeth (backlash open), docs/model.md 5
         F = np.asarray(sig["F"][v0:v1], dtype=float)
         parted = float(np.mean(F == 0.0))
     stats = {

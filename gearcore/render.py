@@ -241,7 +241,7 @@ def coupling_damping_layout(width=DEFAULT_WIDTH, panel_height=PANEL_HEIGHT):
     curve = coupling_damping_likeness()
     text = (f"<div style='font: 13px sans-serif; width: {width - 20}px'><b>Beyond the paper: "
             "how alike Δa and Δv are to K_d as the coupling damping C_s grows</b><br>"
-            "<span style='font-size: 11px'>Default drive (MODEL.md 13), steady run, one run "
+            "<span style='font-size: 11px'>Default drive (docs/model.md 13), steady run, one run "
             f"per C_s. Least likeness at C_s = {curve['least']:.0f} N m s/rad; the pinion's "
             f"damping impedance at the mesh mode 2π f_n I_1p = {curve['estimate']:.0f} "
             "N m s/rad.</span></div>")

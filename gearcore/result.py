@@ -1,4 +1,4 @@
-"""The result of a simulation: MODEL.md section 11's signals, labelled, plus meta data."""
+"""The result of a simulation: docs/model.md section 11's signals, labelled, plus meta data."""
 
 import copy
 import json
@@ -9,7 +9,7 @@ from .params import GearboxParams
 
 __all__ = ["Result", "SIGNALS", "SIGNAL_UNITS", "SUMMARY_SIGNALS", "output_signals", "auto_A"]
 
-#: Output names (MODEL.md 11) in file order.
+#: Output names (docs/model.md 11) in file order.
 SIGNALS = ("t", "Kd", "Da", "Dv", "Kd1", "Ad", "F", "F_t", "M1", "M_h", "M2",
            "w1", "w2", "w3", "w4", "tau", "tooth", "period")
 
@@ -40,7 +40,7 @@ SUMMARY_SIGNALS = ("Kd", "Da", "Dv", "Kd1", "Ad")
 
 
 def auto_A(Da, r1, period):
-    """The constant A of A_d when A = "auto": ``1.05*max(0, -min(Da*r1))`` over period 4 (MODEL.md 11).
+    """The constant A of A_d when A = "auto": ``1.05*max(0, -min(Da*r1))`` over period 4 (docs/model.md 11).
 
     Parameters
     ----------
@@ -61,7 +61,7 @@ def auto_A(Da, r1, period):
 
 
 def output_signals(t, period, out, Z, r1, r2, F_nom, M_motor, A):
-    """The signals of MODEL.md 11 from what the kernel gives at the samples.
+    """The signals of docs/model.md 11 from what the kernel gives at the samples.
 
     Parameters
     ----------
@@ -127,7 +127,7 @@ def _jsonable(obj):
 
 
 class Result:
-    """Signals on the sample grid (MODEL.md 11) with `meta` and the `params` that made them.
+    """Signals on the sample grid (docs/model.md 11) with `meta` and the `params` that made them.
 
     Every name of `SIGNALS` is an attribute holding a numpy array (``r.Kd``,
     ``r["Da"]``).  ``Kd1`` and ``Ad`` are NaN where there is no input moment

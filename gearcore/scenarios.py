@@ -1,4 +1,4 @@
-"""Load schedule, initial states and sample grids of the two scenarios (MODEL.md 10, 11).
+"""Load schedule, initial states and sample grids of the two scenarios (docs/model.md 10, 11).
 
 - ``steady``: starts at the operating point under the nominal load, lets
   ``settle_mesh`` mesh periods pass unrecorded, records ``show_mesh`` periods.
@@ -27,7 +27,7 @@ MODE_FULL = 1
 
 @njit(cache=True, error_model="numpy", inline="always")
 def load_torque(t, w4, mode, t1, t2, t3, M_i, M_rN):
-    """Load moment M_r(t) at the driven machine (MODEL.md 10; paper Fig. 9a).
+    """Load moment M_r(t) at the driven machine (docs/model.md 10; paper Fig. 9a).
 
     Parameters
     ----------
@@ -59,7 +59,7 @@ def load_torque(t, w4, mode, t1, t2, t3, M_i, M_rN):
 
 
 def period_of(t, t_runup, t_free, t_ramp):
-    """Operating period 1-4 of each sample time (MODEL.md 10). [-]"""
+    """Operating period 1-4 of each sample time (docs/model.md 10). [-]"""
     t = np.asarray(t)
     b1 = t_runup
     b2 = b1 + t_free
@@ -68,7 +68,7 @@ def period_of(t, t_runup, t_free, t_ramp):
 
 
 def sample_times(scenario, T, p):
-    """Sample grid t_k = t_start + k*T/samples_per_mesh (MODEL.md 11). [s]
+    """Sample grid t_k = t_start + k*T/samples_per_mesh (docs/model.md 11). [s]
 
     Parameters
     ----------

@@ -28,7 +28,7 @@ level never changes the others' draws.
 Shaft angles
 ------------
 The simulation does not return the pinion angle, but it does return the mesh
-position: ``tooth + tau`` is phi2*z1/(2*pi) modulo z1 (MODEL.md 3; tooth 0 enters
+position: ``tooth + tau`` is phi2*z1/(2*pi) modulo z1 (docs/model.md 3; tooth 0 enters
 mesh at phi2 = 0).  `shaft_angle` unwraps it sample by sample (it advances by
 about 1/samples_per_mesh per sample, far below half a revolution) and adds the
 whole revolutions completed before the first recorded sample, estimated from

@@ -1,4 +1,4 @@
-"""simulate(): parameters -> packed arrays -> compiled kernel -> Result (MODEL.md 10, 11)."""
+"""simulate(): parameters -> packed arrays -> compiled kernel -> Result (docs/model.md 10, 11)."""
 
 import math
 import time
@@ -69,7 +69,7 @@ DERIVED_FROM = ("z1", "z2", "module_mm", "pressure_angle_deg", "I_s", "I_1p", "I
 
 
 def derived(p):
-    """Quantities derived from the parameters (MODEL.md 3, 9, 10, 12) as a dict, SI.
+    """Quantities derived from the parameters (docs/model.md 3, 9, 10, 12) as a dict, SI.
 
     Computed once per set of the `DERIVED_FROM` values (the runs of a sweep over
     errors, faults, damping or seeds share them); the dict returned is the
@@ -144,7 +144,7 @@ def pack(p, scenario, d=None):
 
 
 def initial_state(p, scenario, d, P, e, f, pits):
-    """Initial integrated state z (see `kernel`) of a scenario (MODEL.md 10)."""
+    """Initial integrated state z (see `kernel`) of a scenario (docs/model.md 10)."""
     z = np.zeros(K.N_STATE)
     if scenario == "full":
         return z
@@ -249,7 +249,7 @@ def breakpoints(p, d=None):
     """Positions in the mesh period where the right-hand side has a kink (sorted, in [0, 1)).
 
     Besides the kinks of the stiffness, the error and the pits: stops inside the
-    friction's sign change at the pitch point (MODEL.md 7).  tanh(v_s/v_eps) turns
+    friction's sign change at the pitch point (docs/model.md 7).  tanh(v_s/v_eps) turns
     over a few v_eps of sliding speed, and near the pitch point v_s changes by
     (w2 + w3)*p_b per mesh period, so at the operating speed the turn is a band of
     width wd = v_eps/((w2 + w3)*p_b) in tau.  A step that holds the whole band sees
@@ -366,7 +366,7 @@ def check_samples(p, scenario, T):
 
 def simulate(params=None, scenario="steady", *, rtol=DEFAULT_RTOL, max_seconds=DEFAULT_MAX_SECONDS,
              max_steps=None, progress=None, **overrides):
-    """Solve the model for one scenario (MODEL.md 10) and return its outputs (MODEL.md 11).
+    """Solve the model for one scenario (docs/model.md 10) and return its outputs (docs/model.md 11).
 
     Parameters
     ----------

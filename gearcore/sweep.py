@@ -732,7 +732,7 @@ def resonance_points(base=None, N=None):
     """Speed changes (n_sync_rpm, n_rated_rpm, slip kept) that put the run at ratios `N`.
 
     The mesh frequency is proportional to the operating speed, and the
-    operating speed to n_sync at a fixed rated slip (MODEL.md 9), so
+    operating speed to n_sync at a fixed rated slip (docs/model.md 9), so
     n_sync = n_sync0 * N / N0 with N0 the base's resonance ratio.
     """
     values = _base_dict(RESONANCE_BASE if base is None else base)
