@@ -513,7 +513,7 @@ def _cmd_render(args, out):
         import selenium  # noqa: F401  (the PNG export drives Chromium through it)
     except ImportError as exc:
         raise BadInput(f"render needs bokeh and selenium ({exc.name} is missing): "
-                       "pip install 'gearcore[app]' selenium.") from None
+                       "pip install 'gearcore-lab[app]' selenium.") from None
     from selenium.common.exceptions import WebDriverException
 
     try:

@@ -189,7 +189,7 @@ def _read_parquet(path, fs):
         import pyarrow.parquet as pq
         import pyarrow as pa
     except ImportError:
-        raise MeasurementError("reading Parquet needs pyarrow: pip install 'gearcore[sweep]'.") from None
+        raise MeasurementError("reading Parquet needs pyarrow: pip install 'gearcore-lab[sweep]'.") from None
     try:
         table = pq.read_table(path)
     except (pa.ArrowException, OSError) as exc:
@@ -210,7 +210,7 @@ def _read_uff(path, fs):
     try:
         import pyuff
     except ImportError:
-        raise MeasurementError("reading UFF needs pyuff: pip install 'gearcore[measure]'.") from None
+        raise MeasurementError("reading UFF needs pyuff: pip install 'gearcore-lab[measure]'.") from None
     try:
         uff = pyuff.UFF(str(path))
         types = list(uff.get_set_types())

@@ -435,7 +435,7 @@ def local_cluster(workers=1):
         import dask.config
         from distributed import LocalCluster
     except ImportError:  # pragma: no cover - depends on the installation
-        raise ValueError("Parameter 'dask' needs the 'sweep' extra: pip install 'gearcore[sweep]'.") \
+        raise ValueError("Parameter 'dask' needs the 'sweep' extra: pip install 'gearcore-lab[sweep]'.") \
             from None
     with dask.config.set(LOCAL_CLUSTER_CONFIG):
         return LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
@@ -450,7 +450,7 @@ def _run_dask(chunks, evaluate_one, common, dask, workers, on_done):
     try:
         from distributed import Client, as_completed
     except ImportError:  # pragma: no cover - depends on the installation
-        raise ValueError("Parameter 'dask' needs the 'sweep' extra: pip install 'gearcore[sweep]'.") \
+        raise ValueError("Parameter 'dask' needs the 'sweep' extra: pip install 'gearcore-lab[sweep]'.") \
             from None
     own_cluster = own_client = None
     if isinstance(dask, Client):

@@ -24,7 +24,7 @@ def pyarrow_modules():
         import pyarrow as pa
         import pyarrow.parquet as pq
     except ImportError:  # pragma: no cover - depends on the installation
-        raise ValueError("Sweep tables need pyarrow: pip install 'gearcore[sweep]'.") from None
+        raise ValueError("Sweep tables need pyarrow: pip install 'gearcore-lab[sweep]'.") from None
     return pa, pq
 
 
