@@ -12,6 +12,7 @@ import json
 import subprocess
 import sys
 import textwrap
+from functools import lru_cache
 from pathlib import Path
 
 import pytest
@@ -55,6 +56,7 @@ def _imported(node, name, is_pkg):
     return [module] + [f"{module}.{a.name}" for a in node.names]
 
 
+@lru_cache(maxsize=1)
 def import_graph():
     """Module -> set of modules of PACKAGES it imports (directly)."""
     mods = _modules()
@@ -165,9 +167,9 @@ _CHILD = textwrap.dedent("""
     print(json.dumps(failed))
 """)
 
-#: Modules not imported here: the served entry scripts run only under ``panel serve``
-#: (they build a page on import).
-SERVED_SCRIPTS = {"app.main", "app.app_hooks"}
+#: Modules not imported here: the served page script runs only under ``panel serve``
+#: (it builds the page of the session it is run for, and there is none outside a server).
+SERVED_SCRIPTS = {"app.main"}
 
 
 def _importable_modules():
