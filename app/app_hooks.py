@@ -41,6 +41,13 @@ def on_server_loaded(server_context):
         handler = logging.StreamHandler()
         handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(message)s"))
         log.addHandler(handler)
+    # Bokeh checks every new page's document for developer mistakes (a plot without
+    # renderers and the like; it only logs them): a tenth of a page's build, spent on
+    # every page, for a page that does not change.  tests/test_server_limits.py runs
+    # the same checks on one page.
+    from bokeh.settings import settings as bokeh_settings
+
+    bokeh_settings.perform_document_validation.set_value(False)
     get_pool()
     _warm_page_code()
 

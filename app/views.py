@@ -50,7 +50,7 @@ from .worker import BUSY_MESSAGE, SessionRunner, get_pool
 log = logging.getLogger("gearcore.app")
 
 __all__ = ["Dashboard", "GROUPS", "param_widget", "label_of", "FOCUS_COLOR", "held",
-           "serve_styles_locally"]
+           "serve_styles_locally", "page_scripts"]
 
 #: Outline of the plot a lesson points at.
 FOCUS_COLOR = "#e67e22"
@@ -183,6 +183,14 @@ def serve_styles_locally():
 
     _get_properties._gc_local = True
     Reactive._get_properties = _get_properties
+
+
+def page_scripts(doc):
+    """The page's own scripts (`CSS_LOOKUP_OFF`, `FOLD_ON_PHONES`), run once it is ready."""
+    from bokeh.models import CustomJS
+
+    doc.js_on_event("document_ready", CustomJS(code=CSS_LOOKUP_OFF))
+    doc.js_on_event("document_ready", CustomJS(code=FOLD_ON_PHONES))
 
 
 def server_full():
@@ -435,7 +443,7 @@ def with_tip(widget, doc):
 class Dashboard(pn.viewable.Viewer):
     """One session's page: controls in `controls`, plots and readouts in `main`."""
 
-    def __init__(self, pool=None, query=None, **params):
+    def __init__(self, pool=None, query=None, scripts=True, **params):
         super().__init__(**params)
         self.doc = pn.state.curdoc
         self._location = safe_location() if self.doc is not None else None
@@ -469,10 +477,8 @@ class Dashboard(pn.viewable.Viewer):
         self.plots.x_range.on_change("start", self._on_range)
         self.plots.x_range.on_change("end", self._on_range)
         if self.live:
-            from bokeh.models import CustomJS
-
-            self.doc.js_on_event("document_ready", CustomJS(code=CSS_LOOKUP_OFF))
-            self.doc.js_on_event("document_ready", CustomJS(code=FOLD_ON_PHONES))
+            if scripts:  # (a page built once the browser is ready has them already)
+                page_scripts(self.doc)
             pn.state.on_session_destroyed(self._closed)
         if query is None:
             query = {k: v[-1].decode("utf-8", "replace") if v else ""

@@ -72,7 +72,7 @@ from concurrent.futures.process import BrokenProcessPool
 __all__ = ["SolverPool", "SessionRunner", "ResultCache", "get_pool", "solve", "run_job",
            "release_memory", "settings", "SettingError", "estimate_steps", "cost_message",
            "JobCancelled", "MAX_SECONDS", "GRACE_SECONDS", "JOB_SECONDS", "STEP_BUDGET",
-           "START_METHOD", "WORKERS", "CACHE_MB"]
+           "HEAVY_STEPS", "START_METHOD", "WORKERS", "CACHE_MB"]
 
 class SettingError(ValueError):
     """A ``GEARCORE_*`` environment variable holds a value the server cannot use."""
@@ -327,6 +327,11 @@ STEP_BUDGET = {"steady": 5_000_000, "full": 20_000_000}
 #: A tab's job (dozens of steady runs, or one long one) may start only if one steady run of
 #: its parameters needs at most this many steps.
 JOB_STEP_BUDGET = 500_000
+#: A solve estimated above this many steps is "heavy" (seconds of a worker's time; the
+#: defaults need 6,800 steady and 71,000 full steps, every preset under 160,000): heavy
+#: solves of all pages together take at most all workers but one, so the other pages'
+#: solves always find a worker (`SolverPool.heavy_full`).
+HEAVY_STEPS = 3_000_000
 #: Above this fastest natural frequency the integrator's step is set by accuracy on the
 #: fast mode rather than by the step limit, and the steps grow with its square
 #: (measured: 2.0x, 3.7x, 6.3x the step-limit count at 173, 315 and 546 kHz). [Hz]
@@ -690,6 +695,14 @@ class SolverPool:
         """True if more solves and jobs wait than `MAX_QUEUED_PER_WORKER` per worker."""
         return self._queued >= MAX_QUEUED_PER_WORKER * self.workers
 
+    def heavy_full(self):
+        """True if heavy solves (`HEAVY_STEPS`) hold their share of the workers: all but one."""
+        return getattr(self, "_heavy", 0) >= max(1, self.workers - 1)
+
+    def heavy_started(self, delta):
+        with self._lock:
+            self._heavy = getattr(self, "_heavy", 0) + delta
+
     def jobs_full(self):
         """True if tab jobs hold their share of the workers: all but one (at least one job
         may run), so that one worker is always left for the sessions' interactive solves."""
@@ -962,7 +975,32 @@ class SessionRunner:
             self.refused.append(gen)
             self.on_error(gen, refusal)
             return
+        try:
+            heavy = estimate_steps(req.params, req.scenario)[0] > HEAVY_STEPS
+        except (ValueError, TypeError, KeyError):
+            heavy = False  # the solve itself gives the parameter's message
         busy = getattr(self.pool, "busy", lambda: False)
+        if heavy and hasattr(self.pool, "heavy_full"):
+            # a fair share: heavy solves (of all pages) leave one worker to everyone else's
+            end = time.monotonic() + self.busy_wait
+            while self.pool.heavy_full() and time.monotonic() < end:
+                if self._pending is not None or self._closed:
+                    self.on_error(gen, "")  # superseded while waiting: nothing to say
+                    return
+                await asyncio.sleep(BUSY_POLL_SECONDS)
+            if self.pool.heavy_full():
+                self.on_error(gen, BUSY_MESSAGE)
+                return
+            self.pool.heavy_started(+1)
+            try:
+                await self._send(req, gen, limit, key, busy)
+            finally:
+                self.pool.heavy_started(-1)
+            return
+        await self._send(req, gen, limit, key, busy)
+
+    async def _send(self, req, gen, limit, key, busy):
+        cache = self.cache
         if busy():
             # a full queue usually drains within a second or two (a class opening the page
             # at once): wait for room, give way to a newer request, refuse only after a while

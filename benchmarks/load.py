@@ -358,23 +358,33 @@ class HostilePage(threading.Thread):
 
         async def drive():
             try:
-                tabs.active = 2  # the Sweep tab: built on the server when first shown
+                # the Sweep tab (found by its title: its position has changed before), built
+                # on the server when first shown
+                tabs.active = next(i for i, t in enumerate(tabs.tabs) if t.title == "Sweep")
                 end = time.monotonic() + 30
                 button = None
                 while button is None and time.monotonic() < end:
                     await asyncio.sleep(0.2)
                     button = next((m for m in list(doc.models) if "label" in m.properties()
                                    and str(m.label).startswith("Fig. 5")), None)
+                if button is None:
+                    self.results["hostile"].append(f"hostile page {self.index}: no Fig. 5 button "
+                                                   "in the Sweep tab")
                 for _ in range(2 if button is not None else 0):
                     doc.callbacks.send_event(ButtonClick(button))
                     self.results["hostile_clicks"].append(time.monotonic())
                     await asyncio.sleep(0.5)
                 while time.monotonic() < self.results["stop"][0]:
                     w.value = round(rng.uniform(w.start, w.end))
+                    self.results["hostile_moves"].append(self.index)
                     await asyncio.sleep(2.0)
             except Exception as exc:  # noqa: BLE001
                 self.results["hostile"].append(f"hostile page {self.index}: {exc}")
             finally:
+                m = _message_model(doc)
+                text = str(getattr(m, "text", "") or "") if m is not None else ""
+                if text.strip():
+                    self.results["hostile"].append(f"hostile page {self.index} shows: {text[:300]}")
                 session.close()
 
         session._connection.io_loop.add_callback(drive)
@@ -399,7 +409,7 @@ class BareGets(threading.Thread):
             try:
                 with urllib.request.urlopen(link, timeout=30) as r:
                     r.read()
-                self.results["gets"].append(time.monotonic())
+                self.results["gets"].append((self.index, time.monotonic()))
             except OSError as exc:
                 self.results["hostile"].append(f"GET {self.index}: {exc}")
             time.sleep(2.0)
@@ -599,7 +609,7 @@ def main(argv=None):
         # changes are counted from the moment the last page showed its plots
         results = {"errors": [], "open": [], "opened_at": [], "latency": [], "browser": [],
                    "browser_open": [], "stop": [float("inf")], "hostile": [],
-                   "hostile_clicks": [], "gets": []}
+                   "hostile_clicks": [], "gets": [], "hostile_moves": []}
         n = args.sessions + (0 if args.no_browser else 1)
         ctx = mp.get_context("spawn")
         stop_v, opened_v, ended_v = ctx.Value("d", float("inf")), ctx.Value("i", 0), ctx.Value("i", 0)
@@ -689,6 +699,7 @@ def main(argv=None):
     figures = {
         "server_root": args.server_root, "hostile": args.hostile,
         "hostile_clicks": len(results["hostile_clicks"]), "bare_gets": len(results["gets"]),
+        "hostile_moves": len(results["hostile_moves"]),
         "hostile_notes": results["hostile"][:10],
         "students_p95_s": pct(lat + br, 95),
         "sessions": args.sessions, "browser_page": not args.no_browser, "seconds": args.seconds,
@@ -716,6 +727,12 @@ def main(argv=None):
         "p95 slider-to-plots <= 1 s": pct(all_lat, 95) <= 1.0,
         "server memory after close within 10 % of baseline": mem_ratio <= 1.10,
     }
+    if args.hostile:
+        # the mix itself must have happened (each of the 4 visitors did its part)
+        targets["hostile mix ran: 4 clicks on Fig. 5, C_s moved on both stiff pages, "
+                "bare GETs from both loops"] = (
+            len(results["hostile_clicks"]) >= 4 and set(results["hostile_moves"]) == {0, 1}
+            and {k for k, _ in results["gets"]} == {0, 1})
     figures["targets"] = targets
 
     def ms(d):
@@ -726,7 +743,10 @@ def main(argv=None):
           f"{args.seconds:g} s of slider changes (server: {args.server_root})")
     if args.hostile:
         print(f"  beside them: 2 pages with {STIFF_ARGS} ({len(results['hostile_clicks'])} clicks on "
-              f"Fig. 5, C_s moved every 2 s) and 2 loops of bare GETs ({len(results['gets'])} GETs)")
+              f"Fig. 5, C_s moved {len(results['hostile_moves'])} times) and 2 loops of bare GETs "
+              f"({len(results['gets'])} GETs)")
+        for note in results["hostile"][:6]:
+            print(f"    (hostile, not counted) {note[:160]}")
     print(f"  students' slider-to-plots p95 (sessions and Chromium): "
           f"{figures['students_p95_s'] * 1e3:.0f} ms")
     print(f"  changes answered: {len(lat)} + {len(br)} in Chromium; "

@@ -180,3 +180,113 @@ def test_sigterm_stops_the_server_within_seconds_during_a_long_run(start):
         except Exception:  # noqa: BLE001 - the server is gone
             pass
     assert took < 4.0, f"the server took {took:.1f} s to stop"
+
+
+def _session_id(html):
+    """The Bokeh session id of a page's HTML (its render item carries the session's token)."""
+    import re
+
+    from bokeh.util.token import get_session_id
+
+    token = re.search(rb'"token":\s*"([^"]+)"', html).group(1).decode()
+    return get_session_id(token)
+
+
+def test_a_bare_get_builds_only_the_empty_template_and_the_dashboard_follows_the_websocket(start):
+    """A GET (curl, a link preview) costs the template, not the dashboard (app/page.py):
+    its session holds a few dozen models, not the page's hundreds; once a websocket opens
+    that session, the dashboard is built into it (the server's log says so; the client's
+    copy of the document follows only while its event loop runs)."""
+    from bokeh.client import pull_session
+
+    s = start().wait_up()
+    with pull_session(url=s.url) as direct:  # a websocket session: the dashboard at once
+        full = len(direct.document.models)
+    assert full > 300, full
+    html = get(f"{s.url}?{STIFF}")
+    session_id = _session_id(html)
+    with pull_session(session_id=session_id, url=s.url) as session:
+        shell = len(session.document.models)
+        assert shell < 50, f"a bare GET built {shell} models (the whole page has {full})"
+        assert "dashboard built (the" not in s.text()
+        # connected but never "ready" (bokeh.client runs no JavaScript): built once the
+        # websocket has been open a moment (app.page.BUILD_FALLBACK_MS)
+        end = time.monotonic() + 60
+        while "dashboard built (the websocket is open)" not in s.text():
+            assert time.monotonic() < end, f"the connected page was never built:\n{s.text()[-2000:]}"
+            time.sleep(0.2)
+
+
+def test_the_page_passes_bokehs_document_checks(start):
+    """The server skips Bokeh's document checks for every page (app_hooks.py): they run here."""
+    from bokeh.client import pull_session
+    from bokeh.core.validation.check import check_integrity
+
+    s = start().wait_up()
+    with pull_session(url=s.url) as session:
+        issues = check_integrity(list(session.document.models))
+    assert not issues.error, issues.error
+    assert not issues.warning, issues.warning
+
+
+def test_heavy_solves_leave_a_worker_to_the_other_pages():
+    """A fair share of the workers (issue 16, item 4): two pages ask for full runs of
+    about 10 million steps each (within the budget, several seconds each) on a pool of
+    two workers; one runs, the other waits for it, and a third page's default solve is
+    answered beside them at once instead of waiting for both."""
+    import asyncio
+
+    sys.path.insert(0, str(ROOT))
+    from app import worker
+    from app.state import DashboardState, Run
+    from gearcore import GearboxParams
+
+    heavy = GearboxParams(I_1p=1e-4, I_2p=1e-4).to_dict()
+    assert worker.estimate_steps(heavy, "full")[0] > worker.HEAVY_STEPS
+
+    class Page:
+        def __init__(self, pool, loop):
+            self.runner = worker.SessionRunner(pool, on_result=self._result, on_error=self._error,
+                                               loop=loop, cache=worker.ResultCache(0))
+            self.state = DashboardState(submit=self.runner.submit)
+            self.answered = None
+
+        def _result(self, gen, scenario, out):
+            self.answered = time.monotonic()
+            self.state.accept(Run(gen, scenario, out["signals"], out["meta"], out["params"]))
+
+        def _error(self, gen, text):
+            self.answered = time.monotonic()
+            self.state.fail(gen, text)
+
+    pool = worker.SolverPool(workers=2, start_method="spawn", cache_mb=0)
+    pool.wait_ready(timeout=300)
+
+    async def main():
+        loop = asyncio.get_running_loop()
+        a, b, c = (Page(pool, loop) for _ in range(3))
+        for page in (a, b):
+            page.state.apply_query(LONG_FULL, request=False)
+        assert a.state.params.I_1p == 1e-4 and a.state.scenario == "full"
+        submits = pool.submits
+        a.state.request()
+        b.state.request()
+        await asyncio.sleep(1.0)
+        assert pool.submits - submits == 1, "both heavy runs were sent to the workers"
+        t0 = time.monotonic()
+        c.state.request()  # the defaults, steady
+        while c.answered is None:
+            assert time.monotonic() - t0 < 60, "the default solve was never answered"
+            await asyncio.sleep(0.02)
+        took = c.answered - t0
+        heavy_pending = a.answered is None or b.answered is None
+        for page in (a, b, c):
+            page.runner.close()
+        return took, heavy_pending, c.state.run is not None
+
+    try:
+        took, heavy_pending, drawn = asyncio.run(main())
+    finally:
+        pool.shutdown()
+    assert drawn and heavy_pending
+    assert took < 3.0, f"the default solve waited {took:.1f} s behind the heavy runs"

@@ -146,7 +146,7 @@ def test_phone_gets_its_own_width_and_full_width_plots(browser, server):
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.goto(server.url)
         page.wait_for_function("window.Bokeh && Bokeh.documents.length && "
-                               "Bokeh.documents[0].get_model_by_name('lines').data.Kd.length > 0",
+                               "Bokeh.documents[0].get_model_by_name('lines')?.data.Kd.length > 0",
                                timeout=60_000)
         meta = page.evaluate("document.querySelector('meta[name=viewport]').content")
         assert "width=device-width" in meta
