@@ -2,11 +2,17 @@
 
 A page asked for by a plain HTTP GET (a browser's first request, but also curl, a
 chat's link preview or a crawler) gets the template with two empty slots and the
-page's scripts: a few dozen models.  The dashboard itself (`app.views.Dashboard`:
-some 450 models, most of a second of server CPU) is built into the slots when the
-browser reports the page ready over its websocket, or once the websocket has been
-open for `BUILD_FALLBACK_MS` if that report is late.  A GET that never connects
-costs the server the empty template only, holds no solver slot and starts no solve.
+page's scripts: a few dozen models.  The dashboard itself
+(`app.views.Dashboard`: some 450 models, most of a second of server CPU) is built into
+the slots when the browser reports the page ready over its websocket (Bokeh's
+"document_ready" event, which Panel turns into `pn.state.onload`).  A GET that never
+connects, or a client that connects but runs no JavaScript, costs the server the empty
+template only, holds no solver slot and starts no solve.
+
+Why not also build after a delay when the report is late: until the report comes,
+Panel counts the session as not yet connected and drops model changes on the
+assumption that the whole document will be sent later; but the browser holds the
+template already, so a dashboard built then never reaches it (a blank page).
 
 A session opened over the websocket directly (`bokeh.client.pull_session`, which
 runs no JavaScript and so never reports ready) is built at once, as before.
@@ -18,7 +24,6 @@ built, so pages that never connect do not count.
 from __future__ import annotations
 
 import logging
-from functools import partial
 
 import panel as pn
 from panel.io.document import hold
@@ -27,13 +32,11 @@ from panel.io.state import set_curdoc
 from .text import safe_location
 from .views import FULL_MESSAGE, Dashboard, page_scripts, server_full
 
-__all__ = ["build_page", "BUILD_FALLBACK_MS", "TITLE"]
+__all__ = ["build_page", "TITLE"]
 
 #: Each dashboard built, at DEBUG: shown with GEARCORE_LOG_SOLVES=1 (app_hooks.py)
 log = logging.getLogger("gearcore.app")
 TITLE = "gearcore: inter-teeth force and acceleration, live"
-#: A connected page whose "ready" report has not come within this long is built anyway. [ms]
-BUILD_FALLBACK_MS = 1500
 
 
 def _template(sidebar, main):
@@ -69,12 +72,6 @@ def _over_websocket(doc):
     return path.endswith("/ws")
 
 
-def _connected(doc):
-    session = getattr(doc.session_context, "_session", None)
-    return bool(pn.state._connected.get(doc)) or (session is not None
-                                                   and session.connection_count > 0)
-
-
 def build_page(doc):
     """Serve the page of session `doc` (called by app/main.py)."""
     # the page's location first: Panel's own reading of the link fails on some texts
@@ -97,26 +94,17 @@ def build_page(doc):
     page_scripts(doc)
     with doc.models.freeze():
         _template(side, main).servable()
-    built = []
 
-    def build(timer=False):
-        if built:
-            return
-        if timer and not _connected(doc):
-            doc.add_timeout_callback(partial(build, True), BUILD_FALLBACK_MS)
-            return
-        built.append(True)
+    def build():
         with set_curdoc(doc):
             if server_full():
                 main.objects = [_full_notice()]
                 return
             dashboard = Dashboard(scripts=False)
-            log.debug("session %x: dashboard built (%s)", id(dashboard),
-                      "the websocket is open" if timer else "the page is ready")
+            log.debug("session %x: dashboard built (the page is ready)", id(dashboard))
             # both slots in one message to the browser
             with hold(doc):
                 side.objects = [dashboard.side_tabs]
                 main.objects = [dashboard.main]
 
     pn.state.onload(build)
-    doc.add_timeout_callback(partial(build, True), BUILD_FALLBACK_MS)

@@ -192,11 +192,11 @@ def _session_id(html):
     return get_session_id(token)
 
 
-def test_a_bare_get_builds_only_the_empty_template_and_the_dashboard_follows_the_websocket(start):
+def test_a_bare_get_builds_only_the_empty_template(start):
     """A GET (curl, a link preview) costs the template, not the dashboard (app/page.py):
-    its session holds a few dozen models, not the page's hundreds; once a websocket opens
-    that session, the dashboard is built into it (the server's log says so; the client's
-    copy of the document follows only while its event loop runs)."""
+    its session holds a few dozen models, not the page's hundreds, and stays so when a
+    client that runs no JavaScript opens its websocket (a browser's ready report builds
+    the dashboard: tests/browser/test_lazy_tabs.py)."""
     from bokeh.client import pull_session
 
     s = start().wait_up()
@@ -209,12 +209,13 @@ def test_a_bare_get_builds_only_the_empty_template_and_the_dashboard_follows_the
         shell = len(session.document.models)
         assert shell < 50, f"a bare GET built {shell} models (the whole page has {full})"
         assert "dashboard built (the" not in s.text()
-        # connected but never "ready" (bokeh.client runs no JavaScript): built once the
-        # websocket has been open a moment (app.page.BUILD_FALLBACK_MS)
-        end = time.monotonic() + 60
-        while "dashboard built (the websocket is open)" not in s.text():
-            assert time.monotonic() < end, f"the connected page was never built:\n{s.text()[-2000:]}"
-            time.sleep(0.2)
+        # connected but never "ready" (bokeh.client runs no JavaScript): the session
+        # stays the template, with no solve started (app/page.py says why nothing is
+        # built for it after a delay)
+        time.sleep(3.0)
+        session.pull()
+        assert len(session.document.models) < 50, len(session.document.models)
+        assert "dashboard built (the" not in s.text()
 
 
 def test_the_page_passes_bokehs_document_checks(start):

@@ -188,9 +188,12 @@ def browser():
 class Page:
     """A page of the dashboard with its console log and helpers."""
 
-    def __init__(self, context, url):
+    def __init__(self, context, url, cpu_slowdown=None):
         self.context = context
         self.page = context.new_page()
+        if cpu_slowdown:  # a slow machine's browser (Chromium's own CPU throttling)
+            cdp = context.new_cdp_session(self.page)
+            cdp.send("Emulation.setCPUThrottlingRate", {"rate": cpu_slowdown})
         self.errors = []
         self.warnings = []  # the page's own ("gearcore: ...")
         self.page.on("console", self._console)

@@ -18,6 +18,7 @@ Each test waits for conditions in the page, never for fixed times.
 import re
 
 import pytest
+from conftest import Page
 
 pytestmark = pytest.mark.browser
 
@@ -110,3 +111,18 @@ def test_a_links_parameters_reach_every_tab(open_page):
     main_tab(pg, "Force and acceleration")
     assert readout_r(pg) == pytest.approx(r, abs=1e-9)
     assert pg.js("gc.widget('gc-w-e1_um').value") == MOVED
+
+
+def test_a_slow_browser_gets_its_dashboard(browser, server):
+    """A browser whose "ready" report comes late (here: its CPU slowed eight times, as
+    on an old classroom laptop, or a server still busy with its first pages) still
+    gets the dashboard: it is built when the report comes, not by a timer before it
+    (a dashboard built then never reached the browser: a blank page)."""
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    try:
+        pg = Page(ctx, server.url, cpu_slowdown=8)  # waits for the five plots' data
+        assert pg.js("document.querySelectorAll('.gc-opening').length") == 0
+        assert pg.js("gc.ys('Kd').length") > 100
+        assert not pg.errors, pg.errors
+    finally:
+        ctx.close()
