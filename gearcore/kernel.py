@@ -76,6 +76,8 @@ D7 = 69997945 / 29380423
 #: multiply-adds only (no assumptions about NaN or infinity, which the solver checks for).
 FAST = {"arcp", "contract"}
 
+LOG_1E4 = math.log(1e-4)
+
 FREE = 2  # contact mode: decided by the state (Eq. 4); 1, 0, -1 hold one contact state
 
 
@@ -153,6 +155,44 @@ def contact_state(phi2, x, p, e, pits):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
+def contact_bounds(p, e, pits):
+    """Mesh deflections beyond which the contact state is the same at every mesh position.
+
+    The error ``Er = e_i*shape - pit depth`` (`tooth_error`, shape in [0, 1]) lies in
+    [lo, hi] = [min(0, min e) - sum|depth|, max(0, max e) + sum|depth|], so Eq. 4's
+    drive-side contact holds wherever ``x > l - lo`` and the back-side contact wherever
+    ``x < -l - hi`` (both widened by 1e-9 of their scale for rounding).  Between the
+    two, `contact_state` decides.
+
+    Returns
+    -------
+    x_drive, x_back : float
+        Above x_drive: +1 (drive side); below x_back: -1 (back side). [m]
+    """
+    lo = 0.0
+    hi = 0.0
+    for k in range(e.shape[0]):
+        lo = min(lo, e[k])
+        hi = max(hi, e[k])
+    for k in range(pits.shape[0]):
+        lo -= abs(pits[k, 1])
+        hi += abs(pits[k, 1])
+    l = p[P_L]
+    margin = 1e-9 * (l + hi - lo) + 1e-300
+    return l - lo + margin, -l - hi - margin
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
+def _contact(phi2, x, p, e, pits, x_drive, x_back):
+    """`contact_state`, without evaluating the mesh where x alone decides (`contact_bounds`)."""
+    if x > x_drive:
+        return 1
+    if x < x_back:
+        return -1
+    return contact_state(phi2, x, p, e, pits)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
 def _dense(m, th, h, z, y5, k1, k3, k4, k5, k6, k7):
     """Component m of the order-4 continuous extension at fraction th of the step."""
     r2 = y5[m] - z[m]
@@ -186,21 +226,28 @@ def motion(z, p, F, F_t, M1, M_h, M2, M_s, M_r, M_tz1, M_tz2, dz):
     return a1, a2, a3, a4
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, nogil=True)
-def rhs_in_segment(t, z, p, e, f, pits, dz, pom_cap, cmode):
-    """Equations of motion (paper Eq. 2-3; MODEL.md 2) in the integrated variables; writes dz.
-
-    ``pom_cap`` and ``cmode`` as in `forces_in_segment`.
-    """
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
+def _rhs_in_segment(t, z, p, e, f, pits, dz, pom_cap, cmode):
+    # inlined where the integrator calls it: a compiled call passing arrays costs more
+    # than the right-hand side itself (the arrays' reference counts change on each call)
     F, F_t, M1, M_h, M2, M_s, M_r, M_tz1, M_tz2, tau, i = forces_in_segment(
         t, z, p, e, f, pits, pom_cap, cmode)
     motion(z, p, F, F_t, M1, M_h, M2, M_s, M_r, M_tz1, M_tz2, dz)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, nogil=True)
+def rhs_in_segment(t, z, p, e, f, pits, dz, pom_cap, cmode):
+    """Equations of motion (paper Eq. 2-3; MODEL.md 2) in the integrated variables; writes dz.
+
+    ``pom_cap`` and ``cmode`` as in `forces_in_segment`.
+    """
+    _rhs_in_segment(t, z, p, e, f, pits, dz, pom_cap, cmode)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, nogil=True)
 def rhs(t, z, p, e, f, pits, dz):
     """Equations of motion (paper Eq. 2-3; MODEL.md 2) in the integrated variables; writes dz."""
-    rhs_in_segment(t, z, p, e, f, pits, dz, math.inf, FREE)
+    _rhs_in_segment(t, z, p, e, f, pits, dz, math.inf, FREE)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, nogil=True)
@@ -280,7 +327,7 @@ def integrate(t, z, h, k1, t_out, i_out, i_stop, Y, p, e, f, pits, brk, rtol, at
     yt = np.empty(n)
     y5 = np.empty(n)
     rejected_last = False
-    err_old = 1e-4
+    log_err_old = math.log(1e-4)  # log of the last accepted step's error (at least 1e-4)
     z1 = p[P_Z1]
     rad_per_mesh = 2.0 * math.pi / z1
     nb = brk.shape[0]
@@ -296,6 +343,7 @@ def integrate(t, z, h, k1, t_out, i_out, i_stop, Y, p, e, f, pits, brk, rtol, at
     cmode = FREE        # the contact held through the step: the one at its start
     ev_redo = False     # this step is being shortened to end on a contact change
     event_tries = 0
+    x_drive, x_back = contact_bounds(p, e, pits)
     while i_out < i_stop:
         if stats[0] + stats[1] >= max_steps:
             return STATUS_STEP_BUDGET, t, h, i_out
@@ -309,7 +357,7 @@ def integrate(t, z, h, k1, t_out, i_out, i_stop, Y, p, e, f, pits, brk, rtol, at
         if aiming == 0 and not ev_redo:
             # each step runs on one side of the contact: the one at its start (a change
             # inside the step is found from its dense output and the step cut there)
-            cmode = contact_state(z[0], z[2], p, e, pits)
+            cmode = _contact(z[0], z[2], p, e, pits, x_drive, x_back)
             h_prop = h
             clipped = False
             pom_kink = math.inf
@@ -337,20 +385,20 @@ def integrate(t, z, h, k1, t_out, i_out, i_stop, Y, p, e, f, pits, brk, rtol, at
         cap = pom_kink - 1e-9 if clipped else math.inf
         for m in range(n):
             yt[m] = z[m] + h * A21 * k1[m]
-        rhs_in_segment(t + C2 * h, yt, p, e, f, pits, k2, cap, cmode)
+        _rhs_in_segment(t + C2 * h, yt, p, e, f, pits, k2, cap, cmode)
         for m in range(n):
             yt[m] = z[m] + h * (A31 * k1[m] + A32 * k2[m])
-        rhs_in_segment(t + C3 * h, yt, p, e, f, pits, k3, cap, cmode)
+        _rhs_in_segment(t + C3 * h, yt, p, e, f, pits, k3, cap, cmode)
         for m in range(n):
             yt[m] = z[m] + h * (A41 * k1[m] + A42 * k2[m] + A43 * k3[m])
-        rhs_in_segment(t + C4 * h, yt, p, e, f, pits, k4, cap, cmode)
+        _rhs_in_segment(t + C4 * h, yt, p, e, f, pits, k4, cap, cmode)
         for m in range(n):
             yt[m] = z[m] + h * (A51 * k1[m] + A52 * k2[m] + A53 * k3[m] + A54 * k4[m])
-        rhs_in_segment(t + C5 * h, yt, p, e, f, pits, k5, cap, cmode)
+        _rhs_in_segment(t + C5 * h, yt, p, e, f, pits, k5, cap, cmode)
         for m in range(n):
             yt[m] = z[m] + h * (A61 * k1[m] + A62 * k2[m] + A63 * k3[m] + A64 * k4[m]
                                 + A65 * k5[m])
-        rhs_in_segment(t + h, yt, p, e, f, pits, k6, cap, cmode)
+        _rhs_in_segment(t + h, yt, p, e, f, pits, k6, cap, cmode)
         for m in range(n):
             y5[m] = z[m] + h * (B1 * k1[m] + B3 * k3[m] + B4 * k4[m] + B5 * k5[m] + B6 * k6[m])
         stats[2] += 5
@@ -364,7 +412,7 @@ def integrate(t, z, h, k1, t_out, i_out, i_stop, Y, p, e, f, pits, brk, rtol, at
                 stats[1] += 1
                 continue
         aiming = 0
-        rhs_in_segment(t + h, y5, p, e, f, pits, k7, cap, cmode)
+        _rhs_in_segment(t + h, y5, p, e, f, pits, k7, cap, cmode)
         stats[2] += 1
         err = 0.0
         finite = True
@@ -399,11 +447,16 @@ def integrate(t, z, h, k1, t_out, i_out, i_stop, Y, p, e, f, pits, brk, rtol, at
             for q in range(1, 5):
                 th = 0.25 * q
                 if q == 4:
-                    c1 = contact_state(y5[0], y5[2], p, e, pits)
+                    c1 = _contact(y5[0], y5[2], p, e, pits, x_drive, x_back)
                 else:
-                    c1 = contact_state(_dense(0, th, h, z, y5, k1, k3, k4, k5, k6, k7),
-                                       _dense(2, th, h, z, y5, k1, k3, k4, k5, k6, k7),
-                                       p, e, pits)
+                    xq = _dense(2, th, h, z, y5, k1, k3, k4, k5, k6, k7)
+                    if xq > x_drive:
+                        c1 = 1
+                    elif xq < x_back:
+                        c1 = -1
+                    else:
+                        c1 = contact_state(_dense(0, th, h, z, y5, k1, k3, k4, k5, k6, k7), xq,
+                                           p, e, pits)
                 if c1 != c0:
                     hi = th
                     break
@@ -447,16 +500,17 @@ def integrate(t, z, h, k1, t_out, i_out, i_stop, Y, p, e, f, pits, brk, rtol, at
             if clipped or ev_redo or c1 != cmode:
                 # the step ended on a kink or a contact change: the derivative on the
                 # far side is a new one
-                rhs_in_segment(t_new, z, p, e, f, pits, k1, math.inf, FREE)
+                _rhs_in_segment(t_new, z, p, e, f, pits, k1, math.inf, FREE)
                 stats[2] += 1
             else:
                 for m in range(n):
                     k1[m] = k7[m]
             t = t_new
             stats[0] += 1
-            err = max(err, 1e-10)
-            fac = 0.9 * err ** -0.17 * err_old ** 0.04
-            err_old = max(err, 1e-4)
+            # 0.9 * err**-0.17 * err_old**0.04, by one log and one exp instead of two powers
+            log_err = math.log(max(err, 1e-10))
+            fac = 0.9 * math.exp(-0.17 * log_err + 0.04 * log_err_old)
+            log_err_old = max(log_err, LOG_1E4)
             if rejected_last:
                 fac = min(fac, 1.0)
             fac = min(max(fac, 0.2), 5.0)
