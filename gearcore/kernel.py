@@ -326,6 +326,7 @@ def integrate(t, z, h, k1, t_out, i_out, i_stop, Y, p, e, f, pits, brk, rtol, at
     k7 = np.empty(n)
     yt = np.empty(n)
     y5 = np.empty(n)
+    dz = np.empty(n)
     rejected_last = False
     log_err_old = math.log(1e-4)  # log of the last accepted step's error (at least 1e-4)
     z1 = p[P_Z1]
@@ -383,36 +384,73 @@ def integrate(t, z, h, k1, t_out, i_out, i_stop, Y, p, e, f, pits, brk, rtol, at
                         clipped = True
                         pom_kink = base + nxt
         cap = pom_kink - 1e-9 if clipped else math.inf
-        for m in range(n):
-            yt[m] = z[m] + h * A21 * k1[m]
-        _rhs_in_segment(t + C2 * h, yt, p, e, f, pits, k2, cap, cmode)
-        for m in range(n):
-            yt[m] = z[m] + h * (A31 * k1[m] + A32 * k2[m])
-        _rhs_in_segment(t + C3 * h, yt, p, e, f, pits, k3, cap, cmode)
-        for m in range(n):
-            yt[m] = z[m] + h * (A41 * k1[m] + A42 * k2[m] + A43 * k3[m])
-        _rhs_in_segment(t + C4 * h, yt, p, e, f, pits, k4, cap, cmode)
-        for m in range(n):
-            yt[m] = z[m] + h * (A51 * k1[m] + A52 * k2[m] + A53 * k3[m] + A54 * k4[m])
-        _rhs_in_segment(t + C5 * h, yt, p, e, f, pits, k5, cap, cmode)
-        for m in range(n):
-            yt[m] = z[m] + h * (A61 * k1[m] + A62 * k2[m] + A63 * k3[m] + A64 * k4[m]
-                                + A65 * k5[m])
-        _rhs_in_segment(t + h, yt, p, e, f, pits, k6, cap, cmode)
-        for m in range(n):
-            y5[m] = z[m] + h * (B1 * k1[m] + B3 * k3[m] + B4 * k4[m] + B5 * k5[m] + B6 * k6[m])
-        stats[2] += 5
-        if clipped and aiming < 4 and math.isfinite(y5[0]) and y5[0] > z[0]:
-            # aimed 1e-9..1e-9 + win of a mesh period past the kink: if the step missed
-            # that window, re-aim with the secant through the step just taken
-            over = y5[0] / rad_per_mesh - pom_kink
-            if not 1e-9 <= over <= 1e-9 + win:
-                h *= (pom_kink + aim - z[0] / rad_per_mesh) / ((y5[0] - z[0]) / rad_per_mesh)
-                aiming += 1
-                stats[1] += 1
-                continue
-        aiming = 0
-        _rhs_in_segment(t + h, y5, p, e, f, pits, k7, cap, cmode)
+        # stages 2 to 7 (the 7th at the new state y5, first-same-as-last), with one
+        # evaluation of the right-hand side in the loop: the model is inlined once, not
+        # six times, and the step's code stays small
+        reaim = False
+        for s in range(6):
+            if s == 0:
+                c = C2
+                for m in range(n):
+                    yt[m] = z[m] + h * A21 * k1[m]
+            elif s == 1:
+                c = C3
+                for m in range(n):
+                    yt[m] = z[m] + h * (A31 * k1[m] + A32 * k2[m])
+            elif s == 2:
+                c = C4
+                for m in range(n):
+                    yt[m] = z[m] + h * (A41 * k1[m] + A42 * k2[m] + A43 * k3[m])
+            elif s == 3:
+                c = C5
+                for m in range(n):
+                    yt[m] = z[m] + h * (A51 * k1[m] + A52 * k2[m] + A53 * k3[m] + A54 * k4[m])
+            elif s == 4:
+                c = 1.0
+                for m in range(n):
+                    yt[m] = z[m] + h * (A61 * k1[m] + A62 * k2[m] + A63 * k3[m] + A64 * k4[m]
+                                        + A65 * k5[m])
+            else:
+                c = 1.0
+                for m in range(n):
+                    y5[m] = z[m] + h * (B1 * k1[m] + B3 * k3[m] + B4 * k4[m] + B5 * k5[m]
+                                        + B6 * k6[m])
+                stats[2] += 5
+                if clipped and aiming < 4 and math.isfinite(y5[0]) and y5[0] > z[0]:
+                    # aimed 1e-9..1e-9 + win of a mesh period past the kink: if the step
+                    # missed that window, re-aim with the secant through the step just taken
+                    over = y5[0] / rad_per_mesh - pom_kink
+                    if not 1e-9 <= over <= 1e-9 + win:
+                        h *= ((pom_kink + aim - z[0] / rad_per_mesh)
+                              / ((y5[0] - z[0]) / rad_per_mesh))
+                        aiming += 1
+                        stats[1] += 1
+                        reaim = True
+                        break
+                aiming = 0
+                for m in range(n):
+                    yt[m] = y5[m]
+            _rhs_in_segment(t + c * h, yt, p, e, f, pits, dz, cap, cmode)
+            if s == 0:
+                for m in range(n):
+                    k2[m] = dz[m]
+            elif s == 1:
+                for m in range(n):
+                    k3[m] = dz[m]
+            elif s == 2:
+                for m in range(n):
+                    k4[m] = dz[m]
+            elif s == 3:
+                for m in range(n):
+                    k5[m] = dz[m]
+            elif s == 4:
+                for m in range(n):
+                    k6[m] = dz[m]
+            else:
+                for m in range(n):
+                    k7[m] = dz[m]
+        if reaim:
+            continue
         stats[2] += 1
         err = 0.0
         finite = True
@@ -500,7 +538,7 @@ def integrate(t, z, h, k1, t_out, i_out, i_stop, Y, p, e, f, pits, brk, rtol, at
             if clipped or ev_redo or c1 != cmode:
                 # the step ended on a kink or a contact change: the derivative on the
                 # far side is a new one
-                _rhs_in_segment(t_new, z, p, e, f, pits, k1, math.inf, FREE)
+                rhs_in_segment(t_new, z, p, e, f, pits, k1, math.inf, FREE)  # (rare: a call)
                 stats[2] += 1
             else:
                 for m in range(n):
