@@ -102,6 +102,11 @@ def _derived(key):
     }
 
 
+#: `tooth_errors` remembered per (e1_um, r, seed, z1): a seeded generator is built each
+#: time otherwise (a fifth of the Python work of a steady solve).  Callers get a copy.
+_tooth_errors = lru_cache(maxsize=256)(tooth_errors)
+
+
 def pack(p, scenario, d=None):
     """The kernel's arrays (p, e, f, pits) for parameters `p` and a scenario."""
     d = derived(p) if d is None else d
@@ -128,7 +133,7 @@ def pack(p, scenario, d=None):
     P[K.P_INV_IS], P[K.P_INV_I1] = 1.0 / p.I_s, 1.0 / p.I_1p
     P[K.P_INV_I2], P[K.P_INV_IM] = 1.0 / p.I_2p, 1.0 / p.I_m
     P[K.P_INV_R2] = 1.0 / d["r2"]
-    e = tooth_errors(p.e1_um, p.r, p.seed, p.z1)
+    e = _tooth_errors(p.e1_um, p.r, p.seed, p.z1).copy()
     f = np.ones(p.z1)
     pits = []
     for fault in p.faults:
@@ -437,16 +442,22 @@ def simulate(params=None, scenario="steady", *, rtol=DEFAULT_RTOL, max_seconds=D
     else:
         period = period_of(t_out, p.t_runup, p.t_free, p.t_ramp)
     M_in = M1 + M_h
+    # where there is no input moment to divide by (at rest), Kd1 and Ad are NaN
     valid = np.abs(M_in) >= 1e-6 * d["M_rN"] / d["u"]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        Kd1 = np.where(valid, F * r1 / M_in, np.nan)
     if p.A == "auto":
-        sel = period == 4
-        A = 1.05 * max(0.0, float(-np.min(Da[sel] * r1))) if sel.any() else 0.0
+        if scenario == "steady":
+            Da4 = Da
+        else:
+            Da4 = Da[period == 4]
+        A = 1.05 * max(0.0, float(-np.min(Da4 * r1))) if Da4.size else 0.0
     else:
         A = float(p.A)
     with np.errstate(divide="ignore", invalid="ignore"):
-        Ad = np.where(valid, (A + Da * r1) / M_in, np.nan)
+        Kd1 = F * r1 / M_in
+        Ad = (A + Da * r1) / M_in
+    if not valid.all():
+        Kd1[~valid] = np.nan
+        Ad[~valid] = np.nan
     # the speeds from the integrated states (as `to_public`, column by column)
     w2 = Z[:, 4].copy()
     w3 = (r1 * Z[:, 4] - Z[:, 6]) / r2
