@@ -14,7 +14,8 @@ Prints, in one run on this machine:
 - with ``--against DIR`` (a source tree of another version, e.g. made by
   ``git archive REV | tar -x -C DIR``): both versions' steady and full runs timed in
   turn, round after round, each in a process of its own, and the ratio of the medians:
-  on a shared machine the load falls on both alike.
+  on a shared machine the load falls on both alike.  Wall time and the calling
+  thread's CPU time (which leaves out waits for a core) are both given.
 
 Targets (2-core machine): steady <= 10 ms, full <= 130 ms, ratio >= 250x, fresh
 process first simulate <= 1 s.
@@ -81,28 +82,37 @@ def fresh_process(repeat):
     return statistics.median(imports), statistics.median(calls)
 
 
+# wall time and the thread's CPU time of each call (the CPU time leaves out the time the
+# process waited for a core, so on a busy machine it is the steadier of the two)
 _TIMER = ("import sys, time, statistics; sys.path.insert(0, {root!r}); import gearcore; "
           "p = gearcore.GearboxParams(); gearcore.simulate(p); gearcore.simulate(p, 'full'); "
-          "ts = []; tf = []\n"
+          "ts = []; tf = []; cs = []; cf = []\n"
           "for _ in range({n}):\n"
-          "    t0 = time.perf_counter(); gearcore.simulate(p); ts.append(time.perf_counter() - t0)\n"
+          "    t0 = time.perf_counter(); c0 = time.thread_time(); gearcore.simulate(p)\n"
+          "    ts.append(time.perf_counter() - t0); cs.append(time.thread_time() - c0)\n"
           "for _ in range(max(1, {n} // 4)):\n"
-          "    t0 = time.perf_counter(); gearcore.simulate(p, 'full'); tf.append(time.perf_counter() - t0)\n"
-          "print(gearcore.__file__, statistics.median(ts), statistics.median(tf))")
+          "    t0 = time.perf_counter(); c0 = time.thread_time(); gearcore.simulate(p, 'full')\n"
+          "    tf.append(time.perf_counter() - t0); cf.append(time.thread_time() - c0)\n"
+          "print(gearcore.__file__, statistics.median(ts), statistics.median(tf), "
+          "statistics.median(cs), statistics.median(cf))")
 
 
 def interleaved(other, rounds=5, n=12):
-    """Median steady and full times of this tree and of `other`, timed in turn."""
-    times = {str(ROOT): ([], []), str(other): ([], [])}
+    """Median steady and full times of this tree and of `other`, timed in turn.
+
+    Returns, per tree: (steady wall, full wall, steady CPU, full CPU) [s], each the
+    median of the rounds' medians.
+    """
+    times = {str(ROOT): ([], [], [], []), str(other): ([], [], [], [])}
     for _ in range(rounds):
         for root in times:
             out = subprocess.run([sys.executable, "-c", _TIMER.format(root=root, n=n)],
                                  capture_output=True, text=True, check=True, cwd=root).stdout.split()
             if not out[0].startswith(root):
                 raise RuntimeError(f"imported {out[0]}, not the tree {root}")
-            times[root][0].append(float(out[1]))
-            times[root][1].append(float(out[2]))
-    return {root: (statistics.median(a), statistics.median(b)) for root, (a, b) in times.items()}
+            for k in range(4):
+                times[root][k].append(float(out[1 + k]))
+    return {root: tuple(statistics.median(v) for v in lists) for root, lists in times.items()}
 
 
 def main():
@@ -144,10 +154,12 @@ def main():
 
     if args.against:
         got = interleaved(Path(args.against).resolve())
-        (s_us, f_us), (s_them, f_them) = got[str(ROOT)], got[str(Path(args.against).resolve())]
-        print(f"in turn with {args.against} (5 rounds, medians of the rounds' medians): steady "
-              f"{s_us * 1e3:.2f} ms against {s_them * 1e3:.2f} ms (ratio {s_us / s_them:.3f}), full "
-              f"{f_us * 1e3:.1f} ms against {f_them * 1e3:.1f} ms (ratio {f_us / f_them:.3f})")
+        us, them = got[str(ROOT)], got[str(Path(args.against).resolve())]
+        for what, k in (("wall time", 0), ("CPU time", 2)):
+            print(f"in turn with {args.against} (5 rounds, medians of the rounds' medians), "
+                  f"{what}: steady {us[k] * 1e3:.2f} ms against {them[k] * 1e3:.2f} ms (ratio "
+                  f"{us[k] / them[k]:.3f}), full {us[k + 1] * 1e3:.1f} ms against "
+                  f"{them[k + 1] * 1e3:.1f} ms (ratio {us[k + 1] / them[k + 1]:.3f})")
 
     imp, call = fresh_process(5)
     print(f"fresh process, numba cache present: import gearcore {imp * 1e3:.0f} ms, first simulate() "
