@@ -39,28 +39,25 @@ SIGNAL_UNITS = {
 SUMMARY_SIGNALS = ("Kd", "Da", "Dv", "Kd1", "Ad")
 
 
-def auto_A(Da, r1, period):
+def auto_A(Da4, r1):
     """The constant A of A_d when A = "auto": ``1.05*max(0, -min(Da*r1))`` over period 4 (docs/model.md 11).
 
     Parameters
     ----------
-    Da : ndarray
-        Circumferential acceleration difference at the samples. [m/s^2]
+    Da4 : ndarray
+        Circumferential acceleration difference at the samples of period 4. [m/s^2]
     r1 : float
         Pinion base radius. [m]
-    period : ndarray
-        Operating period of each sample (1-4). [-]
 
     Returns
     -------
     A : float
         [N m]; 0 when no sample lies in period 4.
     """
-    sel = period == 4
-    return 1.05 * max(0.0, float(-np.min(Da[sel] * r1))) if sel.any() else 0.0
+    return 1.05 * max(0.0, float(-np.min(Da4 * r1))) if Da4.size else 0.0
 
 
-def output_signals(t, period, out, Z, r1, r2, F_nom, M_motor, A):
+def output_signals(t, period, out, Z, r1, r2, F_nom, M_motor, A, scenario):
     """The signals of docs/model.md 11 from what the kernel gives at the samples.
 
     Parameters
@@ -84,6 +81,8 @@ def output_signals(t, period, out, Z, r1, r2, F_nom, M_motor, A):
         there is no input moment to normalise by, and Kd1 and Ad are NaN.
     A : "auto" or float
         The constant of A_d [N m]; "auto": `auto_A`.
+    scenario : {"steady", "full"}
+        A steady run's samples are all of period 4.
 
     Returns
     -------
@@ -95,12 +94,18 @@ def output_signals(t, period, out, Z, r1, r2, F_nom, M_motor, A):
     F, F_t, M1, M_h, M2, dw2, dw3 = (out[:, k] for k in range(7))
     Da = r2 * dw3 - r1 * dw2
     M_in = M1 + M_h
+    # where there is no input moment to divide by (at rest), Kd1 and Ad are NaN
     valid = np.abs(M_in) >= 1e-6 * M_motor
+    if A == "auto":
+        A = auto_A(Da if scenario == "steady" else Da[period == 4], r1)
+    else:
+        A = float(A)
     with np.errstate(divide="ignore", invalid="ignore"):
-        Kd1 = np.where(valid, F * r1 / M_in, np.nan)
-    A = auto_A(Da, r1, period) if A == "auto" else float(A)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        Ad = np.where(valid, (A + Da * r1) / M_in, np.nan)
+        Kd1 = F * r1 / M_in
+        Ad = (A + Da * r1) / M_in
+    if not valid.all():
+        Kd1[~valid] = np.nan
+        Ad[~valid] = np.nan
     # the speeds from the integrated states (as `gearcore.simulate.to_public`, column by column);
     # Dv = r2*w3 - r1*w2 is -v itself
     w2 = Z[:, 4].copy()

@@ -103,6 +103,11 @@ def _derived(key):
     }
 
 
+#: `tooth_errors` remembered per (e1_um, r, seed, z1): a seeded generator is built each
+#: time otherwise (a fifth of the Python work of a steady solve).  Callers get a copy.
+_tooth_errors = lru_cache(maxsize=256)(tooth_errors)
+
+
 def pack(p, scenario, d=None):
     """The kernel's arrays (p, e, f, pits) for parameters `p` and a scenario."""
     d = derived(p) if d is None else d
@@ -129,7 +134,7 @@ def pack(p, scenario, d=None):
     P[K.P_INV_IS], P[K.P_INV_I1] = 1.0 / p.I_s, 1.0 / p.I_1p
     P[K.P_INV_I2], P[K.P_INV_IM] = 1.0 / p.I_2p, 1.0 / p.I_m
     P[K.P_INV_R2] = 1.0 / d["r2"]
-    e = tooth_errors(p.e1_um, p.r, p.seed, p.z1)
+    e = _tooth_errors(p.e1_um, p.r, p.seed, p.z1).copy()
     f = np.ones(p.z1)
     pits = []
     for fault in p.faults:
@@ -148,7 +153,6 @@ def initial_state(p, scenario, d, P, e, f, pits):
     z = np.zeros(K.N_STATE)
     if scenario == "full":
         return z
-
     w_op, u, r2 = d["w_op"], d["u"], d["r2"]
     Csz0 = mesh_stiffness(0.0, 0, p.z1, p.C, p.g, p.a_k, p.b_k, p.c_k, f)
     Er0 = tooth_error(0.0, 0, e, p.a_e, pits)
@@ -434,7 +438,8 @@ def simulate(params=None, scenario="steady", *, rtol=DEFAULT_RTOL, max_seconds=D
         period = np.full(n, 4, dtype=np.int8)
     else:
         period = period_of(t_out, p.t_runup, p.t_free, p.t_ramp)
-    signals, A = output_signals(t_out, period, out, Z, r1, r2, d["F_nom"], d["M_rN"] / d["u"], p.A)
+    signals, A = output_signals(t_out, period, out, Z, r1, r2, d["F_nom"], d["M_rN"] / d["u"], p.A,
+                                scenario)
     meta = {k: v for k, v in d.items() if k != "f_max_hz"}
     meta.update({
         "scenario": scenario,
