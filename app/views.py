@@ -233,6 +233,23 @@ def _r(v):
     return "n/a" if not np.isfinite(v) else f"{v:+.3f}"
 
 
+def _inside(window, run, x_unit):
+    """`window` cut to the extent of `run`'s record (None if it does not overlap it).
+
+    A link's window is written with six significant digits, so one that starts at the
+    record's first sample reads back a hair before it: it is kept, not replaced by the
+    whole record."""
+    if window is None:
+        return None
+    t = np.asarray(run.signals["t"])
+    if not len(t):
+        return None
+    scale = x_scale(run.meta, x_unit)
+    e0, e1 = float(t[0]) * scale, float(t[-1]) * scale
+    w0, w1 = max(float(window[0]), e0), min(float(window[1]), e1)
+    return (w0, w1) if w0 < w1 else None
+
+
 def _win_copy(dash, kind):
     """A second button for window choice `kind` (the compare tab has its own row)."""
     src = dash.win_buttons[kind]
@@ -1211,11 +1228,8 @@ class Dashboard(pn.viewable.Viewer):
         clip = tuple(self.clip.value)
         # a new run: y ranges from the whole record sent (steady axes while a slider is
         # dragged: every rescaled axis redraws its labels); a zoom or pan: from the window
-        fr = frame(run.as_mapping(), s.x_unit, window, ref, y_hint=hint, whole_record=True, clip=clip,
-                   y_window=False)
-        if window is not None and (fr["window"][0] < fr["extent"][0] - 1e-9
-                                   or fr["window"][1] > fr["extent"][1] + 1e-9):
-            fr = frame(run.as_mapping(), s.x_unit, None, ref, whole_record=True, clip=clip)
+        fr = frame(run.as_mapping(), s.x_unit, _inside(window, run, s.x_unit), ref, y_hint=hint,
+                   whole_record=True, clip=clip, y_window=False)
         self._show(fr, set_window=True, status=self._status_html())
         self._drawn = {"scenario": run.scenario, "x_unit": s.x_unit, "extent": fr["extent"],
                        "window": fr["window"]}

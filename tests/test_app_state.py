@@ -479,3 +479,23 @@ def test_C_s_slider_is_log_like_over_the_declared_range_and_holds_the_round_valu
     d1 = LogSlider.to_u(50.0) - LogSlider.to_u(5.0)
     d2 = LogSlider.to_u(500.0) - LogSlider.to_u(50.0)
     assert 0.9 < d1 < 1.0 and 0.99 < d2 < 1.0
+
+
+def test_a_links_zoom_window_at_the_records_start_is_kept():
+    """The address writes a window with six significant digits: one that starts at the
+    record's first sample reads back a hair before it, and must still be the window shown
+    (not the whole record), and be written back as it came."""
+    from app.views import Dashboard
+
+    dash = Dashboard(pool=FakePool(), query={"win": "153.061,162.245"})
+    req = dash.state.requests[-1] if dash.state.requests else None
+    gen = dash.state.generation
+    t = np.linspace(0.15306122448979593, 0.3367107780612245, 640)  # [s]: 153.0612... ms on
+    run = fake_run(req or Request(gen, dash.state.values, "steady"))
+    run = Run(gen, "steady", {**run.signals, **{k: np.zeros_like(t) for k in run.signals}, "t": t},
+              run.meta, run.params)
+    assert dash.state.accept(run)
+    assert dash._drawn["window"][0] == pytest.approx(153.06122448979593, abs=1e-9)
+    assert dash._drawn["window"][1] == pytest.approx(162.245, abs=1e-9)
+    assert (dash.plots.x_range.start, dash.plots.x_range.end) == dash._drawn["window"]
+    assert dash._view_now()["win"] == "153.061,162.245"
