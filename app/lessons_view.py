@@ -258,7 +258,7 @@ def _same(a, b, loose=(), rel=0.02):
 
 
 def _result(run):
-    return gearcore.Result(run.signals, run.meta, gearcore.GearboxParams.from_dict(run.params))
+    return run.as_result()
 
 
 class LessonsView(pn.viewable.Viewer):

@@ -1,11 +1,12 @@
 """Session state of the dashboard: parameters, scenario, the shown and pinned runs.
 
 A plain `param.Parameterized` (no panel import), so it can be tested without a
-browser.  Data flows one way: a widget calls a method here, which validates the
-change with `gearcore.GearboxParams` and hands one request to `submit` (the
-session's `app.worker.SessionRunner`); the runner calls `accept` / `fail` when
-the answer comes back, and the views watch `run`, `busy`, `progress` and
-`message`.
+browser.  Data flows one way: a control calls a method here, which validates the
+change with `gearcore.GearboxParams` and hands one request to the session's
+runner (`app.worker.SessionRunner`, created and owned here); the runner hands
+the answer back to `_answered`, the one entry of results, which makes it the
+`Run` shown (a `gearcore.Result`) through `accept` / `fail`, and the views watch
+`run`, `busy`, `progress` and `message`.
 
 Generations
 -----------
@@ -26,20 +27,29 @@ solve of lag, and the newest value is always solved last.
 
 from __future__ import annotations
 
+import asyncio
 import copy
 import json
+import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from urllib.parse import parse_qsl, urlencode
 
+import numpy as np
 import param
 
 import gearcore
 from gearcore import GearboxParams
 from gearcore.params import MAX_PARAMS_FILE_BYTES, _short
 
-__all__ = ["DashboardState", "Request", "Run", "regime", "RESONANCE_BAND", "SCENARIOS",
+from .run import RESONANCE_BAND, Run, as_run, regime
+from .worker import BUSY_MESSAGE, MAX_SECONDS, SessionRunner, solve
+
+__all__ = ["DashboardState", "Request", "Run", "as_run", "regime", "RESONANCE_BAND", "SCENARIOS",
            "MAX_SAMPLES", "expected_samples", "VIEW_KEYS", "REF_PREFIX", "params_query"]
+
+#: Each request and its fate, at DEBUG: shown with GEARCORE_LOG_SOLVES=1 (app_hooks.py)
+log = logging.getLogger("gearcore.app")
 
 SCENARIOS = ("steady", "full")
 #: Keys of the address that hold the view (set by the page, checked by it when a link is
@@ -48,20 +58,8 @@ SCENARIOS = ("steady", "full")
 VIEW_KEYS = ("win", "tab", "lesson", "cmp", "diff", "clip", "done")
 #: Prefix of the pinned reference's parameters (and scenario) in the address.
 REF_PREFIX = "ref."
-#: Resonance ratio N = f_mesh/f_n counted as "at resonance" (inclusive).
-RESONANCE_BAND = (0.8, 1.2)
 #: Largest run the dashboard asks for (samples); beyond it the request is refused.
 MAX_SAMPLES = 3_000_000
-
-
-def regime(N):
-    """"under", "at" or "over" resonance for the resonance ratio N (see RESONANCE_BAND)."""
-    lo, hi = RESONANCE_BAND
-    if N < lo:
-        return "under"
-    if N <= hi:
-        return "at"
-    return "over"
 
 
 def expected_samples(p, scenario):
@@ -82,28 +80,21 @@ class Request:
     scenario: str
 
 
-@dataclass
-class Run:
-    """A finished run: the worker's answer plus the generation that asked for it."""
-
-    generation: int
-    scenario: str
-    signals: dict
-    meta: dict
-    params: dict = field(default_factory=dict)
-
-    def as_mapping(self):
-        return {"signals": self.signals, "meta": self.meta, "params": self.params}
-
-
 class DashboardState(param.Parameterized):
     """What one browser session sees and asks for.
 
     Parameters
     ----------
+    pool : app.worker.SolverPool, optional
+        The server's workers: the state creates this session's `runner` on it, hands
+        it every request and takes its answers (`_answered`).
+    call_soon : callable, optional
+        ``call_soon(fn, *args)`` runs ``fn(*args)`` where the session's models may be
+        changed (a browser session: its document's next tick); the runner answers from
+        the event loop, outside that.  Default: at once.
     submit : callable, optional
-        ``submit(Request)``; called once per accepted change.  Without it the
-        state records requests in `requests` (handy in tests).
+        ``submit(Request)`` instead of a runner; called once per accepted change.
+        With neither, the state records requests in `requests` (handy in tests).
     """
 
     scenario = param.Selector(default="steady", objects=list(SCENARIOS),
@@ -124,9 +115,15 @@ class DashboardState(param.Parameterized):
                                       "(VIEW_KEYS: the zoom window, the open tab, the lesson "
                                       "step, the compare choices, the clipped panels), as text.")
 
-    def __init__(self, submit=None, **params):
+    def __init__(self, submit=None, pool=None, call_soon=None, **params):
         super().__init__(**params)
         self.param.preset.objects = list(gearcore.PRESETS)
+        self._call_soon = call_soon or (lambda fn, *args: fn(*args))
+        self.runner = None
+        if pool is not None:
+            self.runner = SessionRunner(pool, on_result=self._answered, on_error=self._failed,
+                                        on_progress=self._progressed)
+            submit = self.runner.submit
         self._submit = submit
         self.requests = []
         self._p = gearcore.preset(self.preset)
@@ -424,6 +421,7 @@ class DashboardState(param.Parameterized):
         req = Request(self.generation, self._p.to_dict(), self.scenario)
         self.progress = 0.0
         self.busy = True
+        log.debug("session %x: request %d (%s)", id(self), req.generation, req.scenario)
         if self._submit is None:
             self.requests.append(req)
         else:
@@ -439,6 +437,29 @@ class DashboardState(param.Parameterized):
         if scenario == "full" and generation != self.generation:
             return True
         return False
+
+    # the runner's answers (on the event loop): onto the session, then shown or dropped
+    def _answered(self, generation, scenario, answer):
+        self._call_soon(self._take, generation, scenario, answer)
+
+    def _take(self, generation, scenario, answer):
+        shown = self.accept(as_run(generation, scenario, answer))
+        log.debug("session %x: answer %d (%s) %s", id(self), generation, scenario,
+                  "drawn" if shown else "stale, dropped")
+
+    def _failed(self, generation, text):
+        log.debug("session %x: request %d failed: %s", id(self), generation,
+                  text or "(superseded)")
+        kind = "warning" if text == BUSY_MESSAGE else "danger"
+        self._call_soon(self.fail, generation, text, kind)
+
+    def _progressed(self, generation, fraction):
+        self._call_soon(self.set_progress, generation, fraction)
+
+    def close(self):
+        """The page closed: the runner frees its slot (and soon the memory)."""
+        if self.runner is not None:
+            self.runner.close()
 
     def accept(self, run):
         """Show `run` unless it is stale; returns True if it is shown."""
@@ -477,19 +498,27 @@ class DashboardState(param.Parameterized):
     def clear_pin(self):
         self.reference = None
 
+    def pin_params(self, p, scenario):
+        """Solve `p` in `scenario` as this session's job and pin it (a link's pinned
+        reference, a lesson's grey curve); a failure is said in a message."""
+        return asyncio.ensure_future(self._pin_solved(p, scenario))
+
+    async def _pin_solved(self, p, scenario):
+        try:
+            out = await self.runner.run_job(solve, -1, 0, p.to_dict(), scenario,
+                                            MAX_SECONDS[scenario])
+        except Exception as exc:  # noqa: BLE001 - reported, the page goes on
+            out = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
+        if isinstance(out, dict) and out.get("status") != "ok":
+            self._call_soon(self._say, "The link's pinned reference could not be solved: "
+                            f"{out.get('message', out.get('status'))}", "warning")
+            return
+        self._call_soon(setattr, self, "reference", as_run(0, scenario, out))
+
     # -- status -------------------------------------------------------------
     def status(self):
         """The status line of the shown run ('' if none)."""
-        if self.run is None:
-            return ""
-        m = self.run.meta
-        N = m["N"]
-        reg = regime(N)
-        wall = m.get("solver", {}).get("wall_time_s", float("nan"))
-        return (f"mesh frequency f_mesh = {m['f_mesh']:.4g} Hz at {m['n_op_rpm']:.5g} rpm · "
-                f"mesh-mode natural frequency f_n = {m['f_n']:.4g} Hz (T_n = {m['T_n'] * 1e3:.4g} ms) · "
-                f"N = f_mesh/f_n = {N:.3g}: {reg} resonance · "
-                f"solved in {wall * 1e3:.0f} ms ({self.run.scenario}, {len(self.run.signals['t']):,} samples)")
+        return self.run.status() if self.run is not None else ""
 
     # -- messages -----------------------------------------------------------
     def _say(self, text, kind="info"):

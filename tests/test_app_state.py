@@ -487,6 +487,7 @@ def test_a_links_zoom_window_at_the_records_start_is_kept():
     (not the whole record), and be written back as it came."""
     from app.views import Dashboard
 
+    asyncio.set_event_loop(asyncio.new_event_loop())  # the runner's (asyncio.run closed the last)
     dash = Dashboard(pool=FakePool(), query={"win": "153.061,162.245"})
     req = dash.state.requests[-1] if dash.state.requests else None
     gen = dash.state.generation

@@ -100,6 +100,6 @@ def test_a_links_zoom_window_at_the_records_start_is_kept(open_page):
     pg = open_page("win=153.061,162.245")
     start, end = pg.js(f"[{XR}.start, {XR}.end]")
     assert start == pytest.approx(153.061, abs=1e-3) and end == pytest.approx(162.245, abs=1e-9)
-    assert "153.061" in pg.text("gc-readout") and "162.245" in pg.text("gc-readout")
+    assert "153.06–162.25 ms" in pg.text("gc-readout")
     pg.page.wait_for_timeout(2500)  # the address follows the view after 400 ms
     assert "win=153.061%2C162.245" in pg.js("location.search")
