@@ -26,33 +26,16 @@ import gearcore  # noqa: E402
 from app import worker  # noqa: E402
 from app.controls import LogSlider  # noqa: E402
 from app.views import Dashboard  # noqa: E402
+from test_app_state import FakePool  # noqa: E402
 
 
-class InlinePool:
+class InlinePool(FakePool):
     """The pool's door without processes: a job runs at once, here (traceable)."""
-
-    cancel = [0]
-    progress = [0.0]
-
-    def acquire_slot(self):
-        return -1
-
-    def release_slot(self, slot):
-        pass
-
-    def busy(self):
-        return False
 
     def submit(self, slot, generation, params, scenario, max_seconds):
         fut = concurrent.futures.Future()
-        fut.set_result(worker.solve(slot, generation, params, scenario, max_seconds))
+        fut.set_result(worker.solve(-1, generation, params, scenario, max_seconds))
         return None, fut
-
-    def rebuild(self, ex):
-        pass
-
-    def kill_workers(self, ex=None):
-        pass
 
 
 #: Watchers of the state that only show what it holds: not on the walk.
