@@ -29,19 +29,18 @@ from __future__ import annotations
 
 import asyncio
 import copy
-import json
 import logging
 import math
 from dataclasses import dataclass
-from urllib.parse import parse_qsl, urlencode
 
-import numpy as np
 import param
 
 import gearcore
 from gearcore import GearboxParams
-from gearcore.params import MAX_PARAMS_FILE_BYTES, _short
+from gearcore.params import MAX_PARAMS_FILE_BYTES
 
+from .link import (REF_PREFIX, SCENARIOS, VIEW_KEYS, link_query, params_query,
+                   read_link, read_reference)
 from .run import RESONANCE_BAND, Run, as_run, regime
 from .worker import BUSY_MESSAGE, MAX_SECONDS, SessionRunner, solve
 
@@ -51,13 +50,6 @@ __all__ = ["DashboardState", "Request", "Run", "as_run", "regime", "RESONANCE_BA
 #: Each request and its fate, at DEBUG: shown with GEARCORE_LOG_SOLVES=1 (app_hooks.py)
 log = logging.getLogger("gearcore.app")
 
-SCENARIOS = ("steady", "full")
-#: Keys of the address that hold the view (set by the page, checked by it when a link is
-#: opened): zoom window "lo,hi" in the time unit, open tab, lesson step, compare choices,
-#: the panels clipped to their 1st-99th percentile, the lessons whose task was revealed.
-VIEW_KEYS = ("win", "tab", "lesson", "cmp", "diff", "clip", "done")
-#: Prefix of the pinned reference's parameters (and scenario) in the address.
-REF_PREFIX = "ref."
 #: Largest run the dashboard asks for (samples); beyond it the request is refused.
 MAX_SAMPLES = 3_000_000
 
@@ -260,21 +252,9 @@ class DashboardState(param.Parameterized):
 
     # -- URL ----------------------------------------------------------------
     def query(self):
-        """URL query text holding every value that differs from the defaults, the preset
-        chosen, the pinned reference's parameters (``ref.`` names) and the view (VIEW_KEYS)."""
-        q = params_query(self._p.to_dict())
-        if self.scenario != "steady":
-            q["scenario"] = self.scenario
-        if self.x_unit != "ms":
-            q["x"] = self.x_unit
-        if self.preset != "default":
-            q["preset"] = self.preset
-        if self.reference is not None:
-            ref = params_query(self.reference.params)
-            q.update({REF_PREFIX + k: v for k, v in ref.items()})
-            q[REF_PREFIX + "scenario"] = self.reference.scenario
-        q.update({k: str(v) for k, v in self.view.items() if k in VIEW_KEYS and v not in ("", None)})
-        return urlencode(q)
+        """URL query text of the session (`app.link.link_query`)."""
+        return link_query(self._p.to_dict(), self.scenario, self.x_unit, self.preset,
+                          self.reference, self.view)
 
     def apply_query(self, args, request=True):
         """Apply URL arguments (name -> text); bad ones are reported and left at the defaults.
@@ -282,63 +262,23 @@ class DashboardState(param.Parameterized):
         Returns the list of messages (also shown as one message).  Ends with
         exactly one request (none if `request` is False).
         """
-        if isinstance(args, str):
-            args = dict(parse_qsl(args.lstrip("?"), keep_blank_values=True))
-        problems = []
-        p = gearcore.preset("default")
-        scenario = self.scenario
-        ref_args, view = {}, {}
-        self.link_reference = None
-        for key, text in args.items():
-            if isinstance(text, list):
-                text = text[-1] if text else ""
-            if isinstance(text, bytes):
-                text = text.decode("utf-8", "replace")
-            if key.startswith(REF_PREFIX):
-                ref_args[key[len(REF_PREFIX):]] = text
-                continue
-            if key in VIEW_KEYS:
-                view[key] = text[:200]  # checked by the page when it applies them
-                continue
-            if key == "preset":
-                if text in gearcore.PRESETS:
-                    self._hold = True
-                    try:
-                        self.preset = text
-                    finally:
-                        self._hold = False
-                else:
-                    problems.append(f"preset={_short(text)} is not known; it was ignored.")
-                continue
-            if key == "scenario":
-                if text in SCENARIOS:
-                    scenario = text
-                else:
-                    problems.append(f"scenario={_short(text)} is not known (allowed: steady, full).")
-                continue
-            if key == "x":
-                if text in ("ms", "T"):
-                    self.x_unit = text
-                else:
-                    problems.append(f"x={_short(text)} is not known (allowed: ms, T).")
-                continue
-            if key not in GearboxParams.names():
-                problems.append(f"{_short(key)} is not a parameter; it was ignored.")
-                continue
+        link = read_link(args, self.scenario)
+        if link.preset is not None:
+            self._hold = True
             try:
-                value = _parse_value(key, text)
-                p = p.copy(**{key: value})
-            except ValueError as exc:
-                default = GearboxParams.param[key].default
-                # the link's text may be long: echo it cut short (as gearcore.params does)
-                problems.append(f"{key}={_short(text)} from the link was not used ({exc}); "
-                                f"{key} stays at {default!r}.")
+                self.preset = link.preset
+            finally:
+                self._hold = False
+        if link.x_unit is not None:
+            self.x_unit = link.x_unit
+        problems, p, scenario, view = link.problems, link.params, link.scenario, link.view
+        self.link_reference = None
         too_many = self.limit_message(p, scenario)
         if too_many:
             problems.append(f"The link's run was not used: {too_many} The defaults are shown.")
             p, scenario = gearcore.preset("default"), "steady"
-        if ref_args:
-            self.link_reference = self._parse_reference(ref_args, problems)
+        if link.ref_args:
+            self.link_reference = read_reference(link.ref_args, problems, self.limit_message)
         self._p = p
         self._hold = True
         try:
@@ -352,32 +292,6 @@ class DashboardState(param.Parameterized):
         if request:
             self.request()
         return problems
-
-    def _parse_reference(self, args, problems):
-        """(GearboxParams, scenario) of a pinned reference from its ``ref.`` arguments, or
-        None (with the reason in `problems`): a reference is drawn as the link had it, or
-        not at all."""
-        scenario = args.pop("scenario", "steady")
-        if scenario not in SCENARIOS:
-            problems.append(f"ref.scenario={_short(scenario)} is not known (allowed: steady, "
-                            "full); no reference was pinned.")
-            return None
-        p = gearcore.preset("default")
-        for key, text in args.items():
-            if key not in GearboxParams.names():
-                problems.append(f"ref.{_short(key)} is not a parameter; no reference was pinned.")
-                return None
-            try:
-                p = p.copy(**{key: _parse_value(key, text)})
-            except ValueError as exc:
-                problems.append(f"ref.{key}={_short(text)} from the link was not used ({exc}); "
-                                "no reference was pinned.")
-                return None
-        too_many = self.limit_message(p, scenario)
-        if too_many:
-            problems.append(f"The link's reference was not pinned: {too_many}")
-            return None
-        return p, scenario
 
     def set_view(self, **items):
         """Change what the address holds of the view (VIEW_KEYS; '' or None removes one)."""
@@ -530,46 +444,3 @@ class DashboardState(param.Parameterized):
 
     def clear_message(self):
         self.message = ""
-
-
-def params_query(values):
-    """name -> URL text of the parameters in `values` that differ from the defaults."""
-    q = {}
-    for name, v in values.items():
-        if name in GearboxParams.names() and v != GearboxParams.param[name].default:
-            q[name] = json.dumps(v, separators=(",", ":")) if isinstance(v, list) else (
-                repr(v) if isinstance(v, float) else str(v))
-    return q
-
-
-def _parse_value(name, text):
-    """A URL text as the type of parameter `name` (ValueError if it cannot be)."""
-    par = GearboxParams.param[name]
-    text = text.strip()
-    if name == "faults":
-        try:
-            v = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"not valid JSON: {exc.msg}") from None
-        except RecursionError:
-            raise ValueError("not valid JSON: nested too deeply") from None
-        return v
-    if name == "A":
-        if text == "auto":
-            return "auto"
-        try:
-            return float(text)
-        except ValueError:
-            raise ValueError('A must be "auto" or a number') from None
-    if isinstance(par, param.Integer):
-        try:
-            f = float(text)
-        except ValueError:
-            raise ValueError(f"{name} must be an integer") from None
-        if not math.isfinite(f) or f != int(f):
-            raise ValueError(f"{name} must be an integer")
-        return int(f)
-    try:
-        return float(text)
-    except ValueError:
-        raise ValueError(f"{name} must be a number") from None
