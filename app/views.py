@@ -21,6 +21,7 @@ relays answers.
 from __future__ import annotations
 
 import logging
+import time  # noqa: F401  (the clock `Trailing` reads: tests/test_trailing.py sets it as views.time)
 from functools import partial
 
 import numpy as np
