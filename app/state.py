@@ -1,11 +1,12 @@
 """Session state of the dashboard: parameters, scenario, the shown and pinned runs.
 
 A plain `param.Parameterized` (no panel import), so it can be tested without a
-browser.  Data flows one way: a widget calls a method here, which validates the
-change with `gearcore.GearboxParams` and hands one request to `submit` (the
-session's `app.worker.SessionRunner`); the runner calls `accept` / `fail` when
-the answer comes back, and the views watch `run`, `busy`, `progress` and
-`message`.
+browser.  Data flows one way: a control calls a method here, which validates the
+change with `gearcore.GearboxParams` and hands one request to the session's
+runner (`app.worker.SessionRunner`, created and owned here); the runner hands
+the answer back to `_answered`, the one entry of results, which makes it the
+`Run` shown (a `gearcore.Result`) through `accept` / `fail`, and the views watch
+`run`, `busy`, `progress` and `message`.
 
 Generations
 -----------
@@ -26,43 +27,32 @@ solve of lag, and the newest value is always solved last.
 
 from __future__ import annotations
 
+import asyncio
 import copy
-import json
+import logging
 import math
-from dataclasses import dataclass, field
-from urllib.parse import parse_qsl, urlencode
+from dataclasses import dataclass
 
 import param
 
 import gearcore
 from gearcore import GearboxParams
 from gearcore.geometry import mesh_period
-from gearcore.params import MAX_PARAMS_FILE_BYTES, _short, parse_A
+from gearcore.params import MAX_PARAMS_FILE_BYTES
 
-__all__ = ["DashboardState", "Request", "Run", "regime", "RESONANCE_BAND", "SCENARIOS",
+from .link import (REF_PREFIX, SCENARIOS, VIEW_KEYS, link_query, params_query,
+                   read_link, read_reference)
+from .run import RESONANCE_BAND, Run, as_run, regime
+from .worker import BUSY_MESSAGE, MAX_SECONDS, SessionRunner, solve
+
+__all__ = ["DashboardState", "Request", "Run", "as_run", "regime", "RESONANCE_BAND", "SCENARIOS",
            "MAX_SAMPLES", "expected_samples", "VIEW_KEYS", "REF_PREFIX", "params_query"]
 
-SCENARIOS = ("steady", "full")
-#: Keys of the address that hold the view (set by the page, checked by it when a link is
-#: opened): zoom window "lo,hi" in the time unit, open tab, lesson step, compare choices,
-#: the panels clipped to their 1st-99th percentile, the lessons whose task was revealed.
-VIEW_KEYS = ("win", "tab", "lesson", "cmp", "diff", "clip", "done")
-#: Prefix of the pinned reference's parameters (and scenario) in the address.
-REF_PREFIX = "ref."
-#: Resonance ratio N = f_mesh/f_n counted as "at resonance" (inclusive).
-RESONANCE_BAND = (0.8, 1.2)
+#: Each request and its fate, at DEBUG: shown with GEARCORE_LOG_SOLVES=1 (app_hooks.py)
+log = logging.getLogger("gearcore.app")
+
 #: Largest run the dashboard asks for (samples); beyond it the request is refused.
 MAX_SAMPLES = 3_000_000
-
-
-def regime(N):
-    """"under", "at" or "over" resonance for the resonance ratio N (see RESONANCE_BAND)."""
-    lo, hi = RESONANCE_BAND
-    if N < lo:
-        return "under"
-    if N <= hi:
-        return "at"
-    return "over"
 
 
 def expected_samples(p, scenario):
@@ -83,28 +73,21 @@ class Request:
     scenario: str
 
 
-@dataclass
-class Run:
-    """A finished run: the worker's answer plus the generation that asked for it."""
-
-    generation: int
-    scenario: str
-    signals: dict
-    meta: dict
-    params: dict = field(default_factory=dict)
-
-    def as_mapping(self):
-        return {"signals": self.signals, "meta": self.meta, "params": self.params}
-
-
 class DashboardState(param.Parameterized):
     """What one browser session sees and asks for.
 
     Parameters
     ----------
+    pool : app.worker.SolverPool, optional
+        The server's workers: the state creates this session's `runner` on it, hands
+        it every request and takes its answers (`_answered`).
+    call_soon : callable, optional
+        ``call_soon(fn, *args)`` runs ``fn(*args)`` where the session's models may be
+        changed (a browser session: its document's next tick); the runner answers from
+        the event loop, outside that.  Default: at once.
     submit : callable, optional
-        ``submit(Request)``; called once per accepted change.  Without it the
-        state records requests in `requests` (handy in tests).
+        ``submit(Request)`` instead of a runner; called once per accepted change.
+        With neither, the state records requests in `requests` (handy in tests).
     """
 
     scenario = param.Selector(default="steady", objects=list(SCENARIOS),
@@ -125,9 +108,15 @@ class DashboardState(param.Parameterized):
                                       "(VIEW_KEYS: the zoom window, the open tab, the lesson "
                                       "step, the compare choices, the clipped panels), as text.")
 
-    def __init__(self, submit=None, **params):
+    def __init__(self, submit=None, pool=None, call_soon=None, **params):
         super().__init__(**params)
         self.param.preset.objects = list(gearcore.PRESETS)
+        self._call_soon = call_soon or (lambda fn, *args: fn(*args))
+        self.runner = None
+        if pool is not None:
+            self.runner = SessionRunner(pool, on_result=self._answered, on_error=self._failed,
+                                        on_progress=self._progressed)
+            submit = self.runner.submit
         self._submit = submit
         self.requests = []
         self._p = gearcore.preset(self.preset)
@@ -264,21 +253,9 @@ class DashboardState(param.Parameterized):
 
     # -- URL ----------------------------------------------------------------
     def query(self):
-        """URL query text holding every value that differs from the defaults, the preset
-        chosen, the pinned reference's parameters (``ref.`` names) and the view (VIEW_KEYS)."""
-        q = params_query(self._p.to_dict())
-        if self.scenario != "steady":
-            q["scenario"] = self.scenario
-        if self.x_unit != "ms":
-            q["x"] = self.x_unit
-        if self.preset != "default":
-            q["preset"] = self.preset
-        if self.reference is not None:
-            ref = params_query(self.reference.params)
-            q.update({REF_PREFIX + k: v for k, v in ref.items()})
-            q[REF_PREFIX + "scenario"] = self.reference.scenario
-        q.update({k: str(v) for k, v in self.view.items() if k in VIEW_KEYS and v not in ("", None)})
-        return urlencode(q)
+        """URL query text of the session (`app.link.link_query`)."""
+        return link_query(self._p.to_dict(), self.scenario, self.x_unit, self.preset,
+                          self.reference, self.view)
 
     def apply_query(self, args, request=True):
         """Apply URL arguments (name -> text); bad ones are reported and left at the defaults.
@@ -286,63 +263,23 @@ class DashboardState(param.Parameterized):
         Returns the list of messages (also shown as one message).  Ends with
         exactly one request (none if `request` is False).
         """
-        if isinstance(args, str):
-            args = dict(parse_qsl(args.lstrip("?"), keep_blank_values=True))
-        problems = []
-        p = gearcore.preset("default")
-        scenario = self.scenario
-        ref_args, view = {}, {}
-        self.link_reference = None
-        for key, text in args.items():
-            if isinstance(text, list):
-                text = text[-1] if text else ""
-            if isinstance(text, bytes):
-                text = text.decode("utf-8", "replace")
-            if key.startswith(REF_PREFIX):
-                ref_args[key[len(REF_PREFIX):]] = text
-                continue
-            if key in VIEW_KEYS:
-                view[key] = text[:200]  # checked by the page when it applies them
-                continue
-            if key == "preset":
-                if text in gearcore.PRESETS:
-                    self._hold = True
-                    try:
-                        self.preset = text
-                    finally:
-                        self._hold = False
-                else:
-                    problems.append(f"preset={_short(text)} is not known; it was ignored.")
-                continue
-            if key == "scenario":
-                if text in SCENARIOS:
-                    scenario = text
-                else:
-                    problems.append(f"scenario={_short(text)} is not known (allowed: steady, full).")
-                continue
-            if key == "x":
-                if text in ("ms", "T"):
-                    self.x_unit = text
-                else:
-                    problems.append(f"x={_short(text)} is not known (allowed: ms, T).")
-                continue
-            if key not in GearboxParams.names():
-                problems.append(f"{_short(key)} is not a parameter; it was ignored.")
-                continue
+        link = read_link(args, self.scenario)
+        if link.preset is not None:
+            self._hold = True
             try:
-                value = _parse_value(key, text)
-                p = p.copy(**{key: value})
-            except ValueError as exc:
-                default = GearboxParams.param[key].default
-                # the link's text may be long: echo it cut short (as gearcore.params does)
-                problems.append(f"{key}={_short(text)} from the link was not used ({exc}); "
-                                f"{key} stays at {default!r}.")
+                self.preset = link.preset
+            finally:
+                self._hold = False
+        if link.x_unit is not None:
+            self.x_unit = link.x_unit
+        problems, p, scenario, view = link.problems, link.params, link.scenario, link.view
+        self.link_reference = None
         too_many = self.limit_message(p, scenario)
         if too_many:
             problems.append(f"The link's run was not used: {too_many} The defaults are shown.")
             p, scenario = gearcore.preset("default"), "steady"
-        if ref_args:
-            self.link_reference = self._parse_reference(ref_args, problems)
+        if link.ref_args:
+            self.link_reference = read_reference(link.ref_args, problems, self.limit_message)
         self._p = p
         self._hold = True
         try:
@@ -356,32 +293,6 @@ class DashboardState(param.Parameterized):
         if request:
             self.request()
         return problems
-
-    def _parse_reference(self, args, problems):
-        """(GearboxParams, scenario) of a pinned reference from its ``ref.`` arguments, or
-        None (with the reason in `problems`): a reference is drawn as the link had it, or
-        not at all."""
-        scenario = args.pop("scenario", "steady")
-        if scenario not in SCENARIOS:
-            problems.append(f"ref.scenario={_short(scenario)} is not known (allowed: steady, "
-                            "full); no reference was pinned.")
-            return None
-        p = gearcore.preset("default")
-        for key, text in args.items():
-            if key not in GearboxParams.names():
-                problems.append(f"ref.{_short(key)} is not a parameter; no reference was pinned.")
-                return None
-            try:
-                p = p.copy(**{key: _parse_value(key, text)})
-            except ValueError as exc:
-                problems.append(f"ref.{key}={_short(text)} from the link was not used ({exc}); "
-                                "no reference was pinned.")
-                return None
-        too_many = self.limit_message(p, scenario)
-        if too_many:
-            problems.append(f"The link's reference was not pinned: {too_many}")
-            return None
-        return p, scenario
 
     def set_view(self, **items):
         """Change what the address holds of the view (VIEW_KEYS; '' or None removes one)."""
@@ -425,6 +336,7 @@ class DashboardState(param.Parameterized):
         req = Request(self.generation, self._p.to_dict(), self.scenario)
         self.progress = 0.0
         self.busy = True
+        log.debug("session %x: request %d (%s)", id(self), req.generation, req.scenario)
         if self._submit is None:
             self.requests.append(req)
         else:
@@ -440,6 +352,29 @@ class DashboardState(param.Parameterized):
         if scenario == "full" and generation != self.generation:
             return True
         return False
+
+    # the runner's answers (on the event loop): onto the session, then shown or dropped
+    def _answered(self, generation, scenario, answer):
+        self._call_soon(self._take, generation, scenario, answer)
+
+    def _take(self, generation, scenario, answer):
+        shown = self.accept(as_run(generation, scenario, answer))
+        log.debug("session %x: answer %d (%s) %s", id(self), generation, scenario,
+                  "drawn" if shown else "stale, dropped")
+
+    def _failed(self, generation, text):
+        log.debug("session %x: request %d failed: %s", id(self), generation,
+                  text or "(superseded)")
+        kind = "warning" if text == BUSY_MESSAGE else "danger"
+        self._call_soon(self.fail, generation, text, kind)
+
+    def _progressed(self, generation, fraction):
+        self._call_soon(self.set_progress, generation, fraction)
+
+    def close(self):
+        """The page closed: the runner frees its slot (and soon the memory)."""
+        if self.runner is not None:
+            self.runner.close()
 
     def accept(self, run):
         """Show `run` unless it is stale; returns True if it is shown."""
@@ -478,19 +413,27 @@ class DashboardState(param.Parameterized):
     def clear_pin(self):
         self.reference = None
 
+    def pin_params(self, p, scenario):
+        """Solve `p` in `scenario` as this session's job and pin it (a link's pinned
+        reference, a lesson's grey curve); a failure is said in a message."""
+        return asyncio.ensure_future(self._pin_solved(p, scenario))
+
+    async def _pin_solved(self, p, scenario):
+        try:
+            out = await self.runner.run_job(solve, -1, 0, p.to_dict(), scenario,
+                                            MAX_SECONDS[scenario])
+        except Exception as exc:  # noqa: BLE001 - reported, the page goes on
+            out = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
+        if isinstance(out, dict) and out.get("status") != "ok":
+            self._call_soon(self._say, "The link's pinned reference could not be solved: "
+                            f"{out.get('message', out.get('status'))}", "warning")
+            return
+        self._call_soon(setattr, self, "reference", as_run(0, scenario, out))
+
     # -- status -------------------------------------------------------------
     def status(self):
         """The status line of the shown run ('' if none)."""
-        if self.run is None:
-            return ""
-        m = self.run.meta
-        N = m["N"]
-        reg = regime(N)
-        wall = m.get("solver", {}).get("wall_time_s", float("nan"))
-        return (f"mesh frequency f_mesh = {m['f_mesh']:.4g} Hz at {m['n_op_rpm']:.5g} rpm · "
-                f"mesh-mode natural frequency f_n = {m['f_n']:.4g} Hz (T_n = {m['T_n'] * 1e3:.4g} ms) · "
-                f"N = f_mesh/f_n = {N:.3g}: {reg} resonance · "
-                f"solved in {wall * 1e3:.0f} ms ({self.run.scenario}, {len(self.run.signals['t']):,} samples)")
+        return self.run.status() if self.run is not None else ""
 
     # -- messages -----------------------------------------------------------
     def _say(self, text, kind="info"):
@@ -502,41 +445,3 @@ class DashboardState(param.Parameterized):
 
     def clear_message(self):
         self.message = ""
-
-
-def params_query(values):
-    """name -> URL text of the parameters in `values` that differ from the defaults."""
-    q = {}
-    for name, v in values.items():
-        if name in GearboxParams.names() and v != GearboxParams.param[name].default:
-            q[name] = json.dumps(v, separators=(",", ":")) if isinstance(v, list) else (
-                repr(v) if isinstance(v, float) else str(v))
-    return q
-
-
-def _parse_value(name, text):
-    """A URL text as the type of parameter `name` (ValueError if it cannot be)."""
-    par = GearboxParams.param[name]
-    text = text.strip()
-    if name == "faults":
-        try:
-            v = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"not valid JSON: {exc.msg}") from None
-        except RecursionError:
-            raise ValueError("not valid JSON: nested too deeply") from None
-        return v
-    if name == "A":
-        return parse_A(text)
-    if isinstance(par, param.Integer):
-        try:
-            f = float(text)
-        except ValueError:
-            raise ValueError(f"{name} must be an integer") from None
-        if not math.isfinite(f) or f != int(f):
-            raise ValueError(f"{name} must be an integer")
-        return int(f)
-    try:
-        return float(text)
-    except ValueError:
-        raise ValueError(f"{name} must be a number") from None
