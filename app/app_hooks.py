@@ -1,30 +1,24 @@
-"""Server hooks of the `app` directory: start and warm the solver processes at server start."""
+"""Server hooks of the `app` directory: start and warm the solver processes at server start.
+
+Importing this file (bokeh does, when the server starts) loads the page's code: panel,
+bokeh and the views, so the first page does not pay for it.
+"""
 
 import logging
 import os
 import sys
-from pathlib import Path
 
-def _find_root():
-    """The repository folder (holding app/worker.py), whatever the server's working folder."""
-    here = Path(__file__)
-    for cand in (here.resolve().parent.parent, Path.cwd(), Path.cwd().parent,
-                 Path(sys.argv[0]).resolve().parent):
-        if (cand / "app" / "worker.py").exists():
-            return str(cand)
-    return str(here.resolve().parent.parent)
+import numpy as np
+from bokeh.settings import settings as bokeh_settings
 
-
-_ROOT = _find_root()
+import app.views  # noqa: F401  (panel, bokeh, scipy.signal of the Diagnostics tab, ...)
+from app import worker
+from app.worker import SettingError, get_pool, settings
+from gearcore.plotting import frame
 
 
 def on_server_loaded(server_context):
     """Create the worker pool now, so no user waits for the compiled kernel to load."""
-    # bokeh restores sys.path after running this file, so add the repository here
-    if _ROOT not in sys.path:
-        sys.path.insert(0, _ROOT)
-    from app.worker import SettingError, get_pool, settings
-
     try:
         settings()
     except SettingError as exc:
@@ -45,8 +39,6 @@ def on_server_loaded(server_context):
     # renderers and the like; it only logs them): a tenth of a page's build, spent on
     # every page, for a page that does not change.  tests/test_server_limits.py runs
     # the same checks on one page.
-    from bokeh.settings import settings as bokeh_settings
-
     bokeh_settings.perform_document_validation.set_value(False)
     get_pool()
     _warm_page_code()
@@ -58,11 +50,6 @@ def _warm_page_code():
     Otherwise the first page to open pays for it, and every page opening beside it
     waits too: the server builds pages one after the other.
     """
-    import numpy as np
-
-    import app.views  # noqa: F401  (panel, bokeh, scipy.signal of the Diagnostics tab, ...)
-    from gearcore.plotting import frame
-
     t = np.linspace(0.0, 0.01, 64)
     signals = {name: np.sin(2e3 * t) for name in ("Kd", "Da", "Dv", "Kd1", "Ad", "tau")}
     signals.update(t=t, tooth=np.zeros(t.size, dtype=np.int16), period=np.full(t.size, 4, dtype=np.int8))
@@ -70,7 +57,5 @@ def _warm_page_code():
 
 
 def on_server_unloaded(server_context):
-    from app import worker
-
     if worker._POOL is not None:
         worker._POOL.shutdown()

@@ -1,26 +1,13 @@
-"""`panel serve app`: the gearcore dashboard page (app/page.py assembles it)."""
+"""`panel serve app`: the gearcore dashboard page (app/page.py assembles it).
 
-import sys
-from pathlib import Path
+`app` is a package of the installed distribution (pyproject.toml), so these imports
+work from any working folder; bokeh runs this file as a script, not as `app.main`.
+"""
 
-def _find_root():
-    """The repository folder (holding app/worker.py), whatever the server's working folder."""
-    here = Path(__file__)
-    for cand in (here.resolve().parent.parent, Path.cwd(), Path.cwd().parent,
-                 Path(sys.argv[0]).resolve().parent):
-        if (cand / "app" / "worker.py").exists():
-            return str(cand)
-    return str(here.resolve().parent.parent)
+import panel as pn
 
-
-_ROOT = _find_root()
-if _ROOT not in sys.path:
-    sys.path.insert(0, _ROOT)
-
-import panel as pn  # noqa: E402
-
-from app.page import build_page  # noqa: E402
-from app.views import serve_styles_locally  # noqa: E402
+from app.page import build_page
+from app.views import serve_styles_locally
 
 # "filedropper": FilePond, the chunked upload of the parameter and sweep files (app/uploads.py)
 pn.extension("filedropper", notifications=False, design="bootstrap")

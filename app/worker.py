@@ -164,7 +164,6 @@ RELEASE_INTERVAL = 5.0
 #: Delay between a session's close and the release (the server drops the page's
 #: document after the close hooks have run). [s]
 RELEASE_DELAY = 1.0
-_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 # --------------------------------------------------------------------------
 # In the worker process
@@ -539,10 +538,6 @@ class SolverPool:
         return self
 
     def _build(self):
-        # the workers import this module by name: the repository must be on their path
-        # (bokeh restores sys.path after running the served script)
-        if _ROOT not in sys.path:
-            sys.path.append(_ROOT)
         barrier = self.ctx.Barrier(self.workers)
         ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=self.ctx,
                                  initializer=_init_worker,

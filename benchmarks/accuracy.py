@@ -1,6 +1,6 @@
 """Solver accuracy against the independent oracle, and time, for a ladder of tolerances.
 
-    python benchmarks/accuracy.py [--cases N] [--workers W] [--oracle-cache DIR]
+    python -m benchmarks.accuracy [--cases N] [--workers W] [--oracle-cache DIR]
 
 For the randomised parameter sets of tests/test_oracle.py (tests/oracle/random_cases.py,
 the same seed) the oracle (tests/oracle, plain Python, DOP853 at rtol 1e-10) is solved
@@ -24,14 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests"))
+import gearcore
+from tests.oracle import oracle_solve
+from tests.oracle.compare import OUTPUTS, output_errors
+from tests.oracle.random_cases import draw_cases
 
-import gearcore  # noqa: E402
-from oracle import oracle_solve  # noqa: E402
-from oracle.compare import OUTPUTS, output_errors  # noqa: E402
-from oracle.random_cases import draw_cases  # noqa: E402
 
 SEED = 20261216
 ATOL = np.array([1e-15] * 4 + [1e-12] * 4)

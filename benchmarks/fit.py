@@ -1,6 +1,6 @@
 """Time of `gearcore fit` on a 30-revolution record sampled at 25.6 kHz.
 
-    python benchmarks/fit.py [--repeats 3] [--workers 2] [--json]
+    python -m benchmarks.fit [--repeats 3] [--workers 2] [--json]
 
 A measured-like record of the default gearbox with a cracked pinion tooth
 (factor 0.4) is written as a two-channel float32 WAV (`gearcore.measurement.
@@ -24,11 +24,10 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from gearcore import GearboxParams, simulate
+from gearcore.measurement import synthetic_record, write_table
 
-from gearcore import GearboxParams, simulate  # noqa: E402
-from gearcore.measurement import synthetic_record, write_table  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 TARGET_S = 60.0
 

@@ -32,8 +32,7 @@ import time
 import urllib.request
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from load import ROOT, Server, _import_panel_models, cpu_seconds  # noqa: E402
+from load import ROOT, Server, _import_panel_models, cpu_seconds  # benchmarks/load.py, beside this file
 
 TARGET_S = 0.3
 

@@ -1,6 +1,6 @@
 """Run-up views of a full run: spectrogram, order map, speed map (Campbell background).
 
-    python benchmarks/runup.py [--repeat N]
+    python -m benchmarks.runup [--repeat N]
 
 Prints, in one run on this machine, for the default gearbox's full run
 (146,347 samples at 41.8 kHz, 3.5 s):
@@ -17,18 +17,15 @@ import argparse
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import scipy.signal
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+import gearcore
+from gearcore.analysis import MAP_HOP, MAP_NPERSEG, RUNUP_HOP, RUNUP_NPERSEG, runup_views
+from gearcore.runup import order_map, speed_from_angle, speed_map, spectrogram
+from gearcore.signals import measure, shaft_angle
 
-import gearcore  # noqa: E402
-from gearcore.analysis import MAP_HOP, MAP_NPERSEG, RUNUP_HOP, RUNUP_NPERSEG, runup_views  # noqa: E402
-from gearcore.runup import order_map, speed_from_angle, speed_map, spectrogram  # noqa: E402
-from gearcore.signals import measure, shaft_angle  # noqa: E402
 
 
 def median_time(fn, repeat):

@@ -1,6 +1,6 @@
 """Solver speed: gearcore's compiled kernel against scipy on a plain-Python right-hand side.
 
-    python benchmarks/solver.py [--repeat N] [--against DIR]
+    python -m benchmarks.solver [--repeat N] [--against DIR]
 
 Prints, in one run on this machine:
 - the median wall time after warm-up of `simulate()` for the `steady` and `full`
@@ -30,12 +30,11 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+import gearcore
+from gearcore.simulate import derived
+from tests.oracle import model as plain
 
-import gearcore  # noqa: E402
-from gearcore.simulate import derived  # noqa: E402
-from tests.oracle import model as plain  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def median_time(fn, repeat):
@@ -81,7 +80,7 @@ def fresh_process(repeat):
     return statistics.median(imports), statistics.median(calls)
 
 
-_TIMER = ("import sys, time, statistics; sys.path.insert(0, {root!r}); import gearcore; "
+_TIMER = ("import sys, time, statistics; import gearcore; "
           "p = gearcore.GearboxParams(); gearcore.simulate(p); gearcore.simulate(p, 'full'); "
           "ts = []; tf = []\n"
           "for _ in range({n}):\n"

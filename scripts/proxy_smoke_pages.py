@@ -1,6 +1,6 @@
 """The students of scripts/proxy-smoke: Chromium pages behind HAProxy, one container killed.
 
-    python3 scripts/proxy_smoke_pages.py --url http://127.0.0.1:PORT/app \
+    python3 -m scripts.proxy_smoke_pages --url http://127.0.0.1:PORT/app \
         --containers NAME-0,NAME-1 --socket STATE/haproxy.sock --out DIR [--students 20]
 
 Each student is a browser context of its own (its own cookies, as on a student's own
@@ -37,6 +37,8 @@ from urllib.parse import parse_qs, urlsplit
 
 from playwright.async_api import async_playwright
 
+from gearcore import preset  # this checkout's model (run from its root): its default C_s
+
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
                  "--disable-component-update", "--no-first-run"]
 COOKIE = "GEARCORE_SERVER"
@@ -66,8 +68,6 @@ window.gcp = {
 }
 """ % json.dumps(NAMES)
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from gearcore import preset  # noqa: E402  (this checkout's model: its default C_s)
 
 C_S_DEFAULT = float(preset("default").C_s)
 T_OPEN = 180_000  # ms: a burst of pages on two busy cores

@@ -10,17 +10,15 @@ Playwright:
   over Δa as z-scores with their Pearson r, and the difference current minus pinned;
 - ``dashboard_390.png`` (390x844, a phone): the first view, controls folded away.
 
-Usage: ``python scripts/screenshot.py [--out-dir assets]``.
+Usage, from the project root: ``python -m scripts.screenshot [--out-dir assets]``.
 """
 
 import argparse
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
+from benchmarks import ui_latency as U  # the benchmark's server and browser helpers
 
-import ui_latency as U  # noqa: E402  (the benchmark's server and browser helpers)
+ROOT = Path(__file__).resolve().parents[1]
 
 DOC = "Bokeh.documents[0]"
 READY = (f"window.Bokeh && Bokeh.documents.length && {DOC}.get_model_by_name('lines') && "

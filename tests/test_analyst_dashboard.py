@@ -9,14 +9,14 @@ import pytest
 pn = pytest.importorskip("panel")
 
 import gearcore  # noqa: E402
+from app.analysis_view import RunupView, SpectrumView  # noqa: E402
+from app.diagnostics_view import DiagnosticsView  # noqa: E402
 from gearcore.envelope import envelope_spectrum  # noqa: E402
 from gearcore.spectra import order_spectrum  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def view():
-    from app.diagnostics_view import DiagnosticsView
-
     return DiagnosticsView(gearcore.preset("fig16"), revolutions=4)
 
 
@@ -50,8 +50,6 @@ def test_envelope_view_takes_a_typed_band_and_says_why_a_bad_one_is_refused(view
 
 
 def test_wheel_average_and_run_up_without_a_browser():
-    from app.diagnostics_view import DiagnosticsView
-
     v = DiagnosticsView(gearcore.GearboxParams(), revolutions=2, shaft="wheel")
     s = v.spectrum_view
     assert s._sig["teeth"] == 60 and s.src_tab.data["at"][3] == pytest.approx(60.0, abs=1e-9)  # k z2 on the wheel's orders
@@ -63,8 +61,6 @@ def test_two_pages_views_are_models_of_their_own():
     """Every page is a Bokeh document, and a model belongs to one document only: the
     analysis views of two pages (each with its tables) go into two documents."""
     from bokeh.document import Document
-
-    from app.analysis_view import RunupView, SpectrumView
 
     for cls in (SpectrumView, RunupView):
         docs = []

@@ -4,20 +4,17 @@ import asyncio
 import json
 import os
 import signal
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-import gearcore  # noqa: E402
-from gearcore import GearboxParams  # noqa: E402
-from app.state import (DashboardState, MAX_SAMPLES, Request, Run, expected_samples,  # noqa: E402
+import gearcore
+from app import worker
+from app.state import (DashboardState, MAX_SAMPLES, Request, Run, expected_samples,
                        regime)
+from app.views import LogSlider, param_widget
+from app.worker import BUSY_MESSAGE, CRASH_MESSAGE, SessionRunner, SolverPool
+from gearcore import GearboxParams
 
 
 def fake_run(req, **meta):
@@ -316,8 +313,6 @@ def _answer(fut, status="ok"):
 
 
 def test_runner_coalesces_to_one_in_flight_and_the_newest_pending():
-    from app.worker import SessionRunner
-
     async def main():
         pool = FakePool()
         got = []
@@ -338,8 +333,6 @@ def test_runner_coalesces_to_one_in_flight_and_the_newest_pending():
 
 
 def test_runner_cancels_a_superseded_full_run():
-    from app.worker import SessionRunner
-
     async def main():
         pool = FakePool()
         errors = []
@@ -357,8 +350,6 @@ def test_runner_cancels_a_superseded_full_run():
 
 
 def test_worker_solve_reports_errors_as_data():
-    from app import worker
-
     out = worker.solve(-1, 1, {"C_s": 0.0, "show_mesh": 2, "settle_mesh": 0}, "steady", 10.0)
     assert out["status"] == "ok" and out["meta"]["N"] > 0
     out = worker.solve(-1, 1, {"C_s": -5.0}, "steady", 10.0)
@@ -366,8 +357,6 @@ def test_worker_solve_reports_errors_as_data():
 
 
 def test_runner_refuses_when_the_server_is_busy():
-    from app.worker import BUSY_MESSAGE, SessionRunner
-
     async def main():
         pool = FakePool()
         pool.busy = lambda: True
@@ -385,8 +374,6 @@ def test_runner_refuses_when_the_server_is_busy():
 
 def _runner_on_a_queue_full_for(seconds):
     """A runner on a FakePool whose queue is full for `seconds` (call inside the loop)."""
-    from app.worker import SessionRunner
-
     pool = FakePool()
     free_at = asyncio.get_running_loop().time() + seconds
     pool.busy = lambda: asyncio.get_running_loop().time() < free_at
@@ -423,8 +410,6 @@ def test_a_newer_request_replaces_one_waiting_for_room():
 
 @pytest.mark.slow
 def test_pool_replaces_a_killed_worker_and_the_next_solve_works():
-    from app.worker import CRASH_MESSAGE, SessionRunner, SolverPool
-
     pool = SolverPool(workers=2)
     try:
         pool.wait_ready(timeout=120)
@@ -462,8 +447,6 @@ def test_pool_replaces_a_killed_worker_and_the_next_solve_works():
 
 
 def test_C_s_slider_is_log_like_over_the_declared_range_and_holds_the_round_values():
-    from app.views import LogSlider, param_widget
-
     lo, hi = GearboxParams.param["C_s"].bounds
     w = param_widget("C_s", 50.0)
     assert w.start == 0.0 and w.end == pytest.approx(np.log10(1 + hi))  # from the declaration

@@ -23,7 +23,6 @@ import json
 import math
 import multiprocessing
 import os
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
@@ -39,10 +38,10 @@ from gearcore import GearboxParams
 from gearcore.cli import main as cli_main
 from gearcore.params import MAX_PARAMS_FILE_BYTES
 
+from app import state as state_mod
+from app.worker import STEP_BUDGET, cost_message, estimate_steps
+
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-state_mod = pytest.importorskip("app.state")
 DashboardState = state_mod.DashboardState
 
 #: A message longer than this is no longer "clear" (the unknown-name message that
@@ -373,8 +372,6 @@ def _solve_and_check(values, scenario, max_seconds):
     """
     import numpy as np
 
-    import gearcore
-
     try:
         p = gearcore.GearboxParams.from_dict(values)
     except ValueError as exc:
@@ -493,8 +490,6 @@ def test_a_stiff_light_mesh_stops_near_its_time_limit(watchdog):
                                      {"I_1p": 3e-5, "I_2p": 3e-5}])
 def test_the_step_estimate_is_within_a_factor_two_of_the_solver_s_count(changes):
     """Against the integrator's own count of steps taken (accepted + rejected)."""
-    from app.worker import estimate_steps
-
     p = GearboxParams(**changes)
     r = gearcore.simulate(p, "steady", max_seconds=60)
     taken = r.meta["solver"]["accepted_steps"] + r.meta["solver"]["rejected_steps"]
@@ -503,8 +498,6 @@ def test_the_step_estimate_is_within_a_factor_two_of_the_solver_s_count(changes)
 
 
 def test_every_preset_is_within_the_dashboard_s_step_budget():
-    from app.worker import STEP_BUDGET, cost_message
-
     for name in gearcore.PRESETS:
         for scenario in STEP_BUDGET:
             assert cost_message(gearcore.preset(name).to_dict(), scenario) == "", (name, scenario)

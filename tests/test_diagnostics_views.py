@@ -5,12 +5,13 @@ import pytest
 pn = pytest.importorskip("panel")
 
 import gearcore  # noqa: E402
+from app.diagnostics_view import DiagnosticsView  # noqa: E402
+from app.sweep_view import MAX_SWEEP_FILE_BYTES, SweepView  # noqa: E402
 from gearcore.indicators import diagnose  # noqa: E402
+from gearcore.sweep import sweep  # noqa: E402
 
 
 def test_diagnostics_view_shows_the_diagnosis_and_keeps_its_figures():
-    from app.diagnostics_view import DiagnosticsView
-
     p = gearcore.GearboxParams(faults=[{"kind": "stiffness", "tooth": 3, "factor": 0.075}])
     v = DiagnosticsView(p, revolutions=4)
     figs = v._figures
@@ -26,9 +27,6 @@ def test_diagnostics_view_shows_the_diagnosis_and_keeps_its_figures():
 
 
 def test_sweep_view_draws_one_curve_per_group():
-    from app.sweep_view import SweepView
-    from gearcore.sweep import sweep
-
     t = sweep({"e1_um": [5.0, 10.0], "C_s": [0.0, 50.0]}, workers=0, progress=False,
               indicators=False)
     s = SweepView(t)
@@ -42,9 +40,6 @@ def test_sweep_view_loads_an_uploaded_sweep_file_and_refuses_a_bad_or_large_one(
     import io
 
     import pyarrow.parquet as pq
-
-    from app.sweep_view import MAX_SWEEP_FILE_BYTES, SweepView
-    from gearcore.sweep import sweep
 
     t = sweep({"e1_um": [5.0, 10.0]}, workers=0, progress=False, indicators=False)
     buf = io.BytesIO()

@@ -14,18 +14,17 @@ from __future__ import annotations
 import asyncio
 import os
 import signal
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
+import gearcore
+from app import worker
+from app.state import DashboardState, Run
+from gearcore import GearboxParams
+
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-worker = pytest.importorskip("app.worker")
-from app.state import DashboardState, Run  # noqa: E402
-from gearcore import GearboxParams  # noqa: E402
 
 pytestmark = pytest.mark.slow
 
@@ -376,8 +375,6 @@ async def _job_started(pool, runner, timeout=TIMEOUT):
 
 
 def test_a_job_is_counted_and_answers_through_the_runner(pool):
-    import gearcore
-
     async def main():
         s = Session(pool, asyncio.get_running_loop())
         task = asyncio.ensure_future(s.runner.run_job(gearcore.simulate, _job_params(), "full"))
@@ -392,8 +389,6 @@ def test_a_job_is_counted_and_answers_through_the_runner(pool):
 
 
 def test_a_job_past_its_time_limit_is_stopped_in_its_worker(pool):
-    import gearcore
-
     async def main():
         s = Session(pool, asyncio.get_running_loop())
         s.runner.job_seconds = 0.5
@@ -409,8 +404,6 @@ def test_a_job_past_its_time_limit_is_stopped_in_its_worker(pool):
 
 
 def test_a_newer_job_of_the_same_tab_cancels_the_older(pool):
-    import gearcore
-
     async def main():
         s = Session(pool, asyncio.get_running_loop())
         first = asyncio.ensure_future(s.runner.run_job(gearcore.simulate, _job_params(), "full"))
@@ -429,8 +422,6 @@ def test_a_newer_job_of_the_same_tab_cancels_the_older(pool):
 
 
 def test_closing_the_page_stops_its_job_and_frees_the_worker(pool):
-    import gearcore
-
     async def main():
         s = Session(pool, asyncio.get_running_loop())
         task = asyncio.ensure_future(s.runner.run_job(gearcore.simulate, _job_params(), "full"))
@@ -448,8 +439,6 @@ def test_closing_the_page_stops_its_job_and_frees_the_worker(pool):
 def test_jobs_leave_a_worker_to_the_interactive_solves(pool):
     """Two pages start a long job each: one waits for the other, and a third page's
     steady solve answers at once beside them (2 workers: jobs take at most 1)."""
-    import gearcore
-
     async def main():
         loop = asyncio.get_running_loop()
         a, b, c = (Session(pool, loop) for _ in range(3))
@@ -470,8 +459,6 @@ def test_jobs_leave_a_worker_to_the_interactive_solves(pool):
 
 
 def test_a_job_refused_before_it_starts_when_its_runs_would_be_too_stiff(pool):
-    import gearcore
-
     async def main():
         s = Session(pool, asyncio.get_running_loop())
         stiff = GearboxParams(I_1p=1e-6, I_2p=1e-6).to_dict()
@@ -485,8 +472,6 @@ def test_a_job_refused_before_it_starts_when_its_runs_would_be_too_stiff(pool):
 
 
 def test_shutdown_stops_workers_in_the_middle_of_a_job_at_once(pool):
-    import gearcore
-
     async def main():
         s = Session(pool, asyncio.get_running_loop())
         task = asyncio.ensure_future(s.runner.run_job(gearcore.simulate, _job_params(), "full"))

@@ -1,17 +1,11 @@
 """Lessons that ask: a task's predict-change-reveal round without a browser, its measured
 numbers against an independent computation, the pinned second run, progress."""
 
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 pn = pytest.importorskip("panel")
-
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 
 import gearcore  # noqa: E402
 from app.lessons_view import LessonsView  # noqa: E402

@@ -1,16 +1,10 @@
 """The Lessons view: a guided sequence through the paper's figures, without a browser."""
 
 import html
-import sys
-from pathlib import Path
 
 import pytest
 
 pn = pytest.importorskip("panel")
-
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 
 import gearcore  # noqa: E402
 from app.lessons_view import LessonsView, focus_window  # noqa: E402

@@ -15,18 +15,13 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-worker = pytest.importorskip("app.worker")
-from app.state import DashboardState, Request, Run  # noqa: E402
+from app import worker
+from app.state import DashboardState, Request, Run
 
 #: A short steady run (two mesh periods shown, none to settle).
 QUICK = {"show_mesh": 2, "settle_mesh": 0}

@@ -24,6 +24,11 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("panel")
+
+from app import worker  # noqa: E402
+from app.state import DashboardState, Run  # noqa: E402
+from gearcore import GearboxParams  # noqa: E402
+
 pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -236,11 +241,6 @@ def test_heavy_solves_leave_a_worker_to_the_other_pages():
     two workers; one runs, the other waits for it, and a third page's default solve is
     answered beside them at once instead of waiting for both."""
     import asyncio
-
-    sys.path.insert(0, str(ROOT))
-    from app import worker
-    from app.state import DashboardState, Run
-    from gearcore import GearboxParams
 
     heavy = GearboxParams(I_1p=1e-4, I_2p=1e-4).to_dict()
     assert worker.estimate_steps(heavy, "full")[0] > worker.HEAVY_STEPS

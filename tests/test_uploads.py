@@ -11,7 +11,9 @@ import pytest
 
 pytest.importorskip("panel")
 
-from app.uploads import CHUNK_BYTES, ChunkedUpload, browser_limit  # noqa: E402
+from app.sweep_view import SweepView  # noqa: E402
+from app.uploads import (CHUNK_BYTES, MAX_TABLE_BYTES, ChunkedUpload, browser_limit,  # noqa: E402
+                         read_table_checked)
 
 
 def send(widget, name, data, chunk_size=None, kind="application/json"):
@@ -97,7 +99,6 @@ def test_chunked_upload_removing_a_file_changes_nothing():
 _BOMB = """
 import io, resource, sys
 import numpy as np, pyarrow as pa, pyarrow.parquet as pq
-sys.path.insert(0, sys.argv[1])
 from app.sweep_view import SweepView
 n = 5_000_000  # rows of equal values: a file of a few kB, 120 MB unpacked
 buf = io.BytesIO()
@@ -136,8 +137,6 @@ def test_read_table_checked_caps_rows_unpacked_size_and_expanded_text():
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from app.uploads import MAX_TABLE_BYTES, read_table_checked
-
     def parquet(table):
         buf = io.BytesIO()
         pq.write_table(table, buf, compression="zstd")
@@ -172,8 +171,6 @@ def test_a_sweep_file_is_read_off_the_event_loop():
     import numpy as np
     import pyarrow as pa
     import pyarrow.parquet as pq
-
-    from app.sweep_view import SweepView
 
     n = 150_000
     buf = io.BytesIO()
