@@ -12,8 +12,8 @@ import numpy as np
 from bokeh.settings import settings as bokeh_settings
 
 import app.views  # noqa: F401  (panel, bokeh, scipy.signal of the Diagnostics tab, ...)
-from app import worker
-from app.worker import SettingError, get_pool, settings
+from app.pool import get_pool, shutdown_pool
+from app.settings import SettingError, settings
 from gearcore.plotting import frame
 
 
@@ -57,5 +57,4 @@ def _warm_page_code():
 
 
 def on_server_unloaded(server_context):
-    if worker._POOL is not None:
-        worker._POOL.shutdown()
+    shutdown_pool()

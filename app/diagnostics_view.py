@@ -39,7 +39,7 @@ from gearcore.indicators import INDICATORS
 from .analysis_view import EnvelopeCepstrumView, RunupView, SpectrumView, controls
 
 from .text import plain
-from .worker import JobCancelled
+from .runner import JobCancelled
 
 __all__ = ["DiagnosticsView", "params_of", "diagnose_job", "held", "on_doc"]
 

@@ -3,7 +3,7 @@
 A plain `param.Parameterized` (no panel import), so it can be tested without a
 browser.  Data flows one way: a widget calls a method here, which validates the
 change with `gearcore.GearboxParams` and hands one request to `submit` (the
-session's `app.worker.SessionRunner`); the runner calls `accept` / `fail` when
+session's `app.runner.SessionRunner`); the runner calls `accept` / `fail` when
 the answer comes back, and the views watch `run`, `busy`, `progress` and
 `message`.
 

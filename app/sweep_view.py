@@ -15,14 +15,13 @@ or a dict):
   estimate 2 pi f_n I_1p (`gearcore.render.coupling_damping_figure`).
 
 Each is a few dozen steady runs; in the dashboard they run in a solver worker
-process (``compute``), elsewhere in this process.  The figure is built once;
+process (``compute``; the jobs live in `app.jobs`), elsewhere in this process.  The figure is built once;
 updates replace the ColumnDataSource data in one batch (`held`).
 """
 
 from __future__ import annotations
 
 import asyncio
-import math
 
 import numpy as np
 import panel as pn
@@ -34,6 +33,7 @@ from bokeh.plotting import figure
 import gearcore
 
 from .diagnostics_view import held, on_doc, params_of
+from .jobs import fig5_job, likeness_job, resonance_job  # run in the workers: no panel there
 from .text import plain
 from .uploads import ChunkedUpload, read_table_checked
 
@@ -43,29 +43,6 @@ __all__ = ["MAX_SWEEP_FILE_BYTES", "SweepView", "resonance_job", "fig5_job", "li
 #: examples (with their averaged signals).  Its table, unpacked, takes a few times as
 #: much memory on the server, per session that uploads one.
 MAX_SWEEP_FILE_BYTES = 10_000_000
-
-
-def resonance_job(params):
-    """Peak K_d and ISO K_v against N for `params` (a dict) with a softer mesh."""
-    from gearcore.sweep import RESONANCE_BASE, resonance_curve
-
-    base = {**params, **RESONANCE_BASE, "faults": params.get("faults", [])}
-    return resonance_curve(base=base, workers=0, progress=False)
-
-
-def fig5_job(params):
-    """Peak K_d against e for the three error modes of the paper's fig. 5 (a table)."""
-    import pyarrow as pa
-
-    from gearcore.sweep import fig5_points, sweep
-
-    pts = fig5_points(np.linspace(0.0, 30.0, 11))
-    t = sweep(points=pts, base=gearcore.GearboxParams.from_dict(params), workers=0,
-              indicators=False, progress=False)
-    mode = [f"({a:g}; {'-' if e < 0 or (e == 0 and math.copysign(1, e) < 0) else ''}e; 0)"
-            for a, e in zip(t.column("a_e").to_pylist(), t.column("e1_um").to_pylist())]
-    e = np.abs(np.asarray(t.column("e1_um").to_pylist()))
-    return t.append_column("mode", pa.array(mode)).append_column("e_um", pa.array(e))
 
 
 #: Columns of a sweep table that are results, not inputs (besides the indicators' *_min,
@@ -92,19 +69,6 @@ def varied_column(cols, numeric):
             if varies(n):
                 return n
     return numeric[0] if numeric else None
-
-
-def likeness_job(params):
-    """r(K_d, Δa) and r(K_d, Δv) against C_s for `params` (a table; gearcore.paper)."""
-    import pyarrow as pa
-
-    from gearcore.paper import coupling_damping_likeness
-
-    c = coupling_damping_likeness(gearcore.GearboxParams.from_dict(params))
-    n = len(c["C_s"])
-    return pa.table({"point": list(range(n)), "C_s": c["C_s"], "r_Kd_Da": c["r_Kd_Da"], "r_Kd_Dv": c["r_Kd_Dv"],
-                     "least_C_s": [c["least"]] * n, "estimate_C_s": [c["estimate"]] * n,
-                     "status": ["ok"] * n})
 
 
 def _columns(table):

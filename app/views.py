@@ -2,7 +2,7 @@
 
 `Dashboard` is a `pn.viewable.Viewer` built once per browser session.  It owns
 a `DashboardState` (app/state.py), a `SessionRunner` on the server's
-`SolverPool` (app/worker.py) and a `gearcore.plotting.PanelSet` (the Bokeh
+`SolverPool` (app/pool.py) and a `gearcore.plotting.PanelSet` (the Bokeh
 figures, built once; every update only replaces ColumnDataSource data, in one
 batch: `held`).
 
@@ -44,7 +44,8 @@ from .text import plain, safe_location
 from .sweep_view import SweepView
 from .measurement_view import MeasurementView
 from .uploads import ChunkedUpload
-from .worker import BUSY_MESSAGE, SessionRunner, get_pool
+from .pool import get_pool
+from .runner import BUSY_MESSAGE, JobCancelled, SessionRunner
 
 #: Each request and its fate, at DEBUG: shown with GEARCORE_LOG_SOLVES=1 (app_hooks.py)
 log = logging.getLogger("gearcore.app")
@@ -544,17 +545,15 @@ class Dashboard(pn.viewable.Viewer):
 
     async def _pin_from_link(self, p, scenario):
         """Solve a link's pinned reference in a worker process and pin it."""
-        from .worker import MAX_SECONDS, solve
-
         try:
-            out = await self._compute(solve, -1, 0, p.to_dict(), scenario, MAX_SECONDS[scenario])
+            r = await self._compute(gearcore.simulate, p.to_dict(), scenario, lane="pin")
+        except JobCancelled:
+            return  # the page closed meanwhile
         except Exception as exc:  # noqa: BLE001 - reported, the page goes on
-            out = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
-        if out.get("status") != "ok":
             self._on_doc(self.state._say, "The link's pinned reference could not be solved: "
-                         f"{out.get('message', out.get('status'))}", "warning")
+                         f"{exc}", "warning")
             return
-        run = Run(0, scenario, out["signals"], out["meta"], out["params"])
+        run = Run(0, scenario, r.signals, r.meta, r.params_dict())
         self._on_doc(setattr, self.state, "reference", run)
 
     @property
@@ -600,8 +599,8 @@ class Dashboard(pn.viewable.Viewer):
     def _worker_result(self, gen, scenario, out):
         self._on_doc(self._take_result, gen, scenario, out)
 
-    def _take_result(self, gen, scenario, out):
-        shown = self.state.accept(Run(gen, scenario, out["signals"], out["meta"], out["params"]))
+    def _take_result(self, gen, scenario, r):
+        shown = self.state.accept(Run(gen, scenario, r.signals, r.meta, r.params_dict()))
         log.debug("session %x: answer %d (%s) %s", id(self), gen, scenario,
                   "drawn" if shown else "stale, dropped")
 
@@ -615,7 +614,7 @@ class Dashboard(pn.viewable.Viewer):
 
     def _closed(self, session_context):
         # the runner frees its slot and, a moment later, hands the memory of closed pages
-        # back to the system (app.worker.release_memory)
+        # back to the system (app.memory.release_memory)
         self.runner.close()
         _LIVE.discard(id(self))
 

@@ -43,7 +43,7 @@ import numpy as np
 
 __all__ = ["sweep", "run_points", "expand", "evaluate", "metric_columns", "default_start_method",
            "local_cluster", "LOCAL_CLUSTER_CONFIG",
-           "SWEEP_SIGNAL_DEFAULTS", "resonance_points", "fig5_points", "resonance_curve",
+           "SWEEP_SIGNAL_DEFAULTS", "resonance_points", "fig5_points", "fig5_curves", "resonance_curve",
            "read_table"]
 
 #: Settings of the measured-like signal used for the indicators of a sweep.
@@ -846,3 +846,20 @@ def fig5_points(e_um=None):
     for a_e, sign in ((0.1, 1.0), (0.5, 1.0), (0.5, -1.0)):
         pts += [{"a_e": a_e, "e1_um": float(sign * e), "r": 0.0} for e in e_um]
     return pts
+
+
+def fig5_curves(base=None, e_um=None):
+    """The paper's fig. 5 as a table: a `sweep` of `fig5_points` on `base` (steady runs, in
+    this process), each row labelled with its error mode.
+
+    Adds to the sweep's columns ``mode``, the mode as the paper writes it ("(0.1; e; 0)",
+    "(0.5; e; 0)", "(0.5; -e; 0)": a_e, the sign of the error, the roughness), and
+    ``e_um``, the size of the error |e1_um|. [um]
+    """
+    pa, _ = _pa()
+    t = sweep(points=fig5_points(e_um), base=base, workers=0, indicators=False, progress=False)
+    e1 = t.column("e1_um").to_pylist()
+    # the sign bit, so that the (0.5; -e; 0) mode keeps its label at e = -0.0
+    mode = [f"({a:g}; {'-' if math.copysign(1.0, e) < 0 else ''}e; 0)"
+            for a, e in zip(t.column("a_e").to_pylist(), e1)]
+    return t.append_column("mode", pa.array(mode)).append_column("e_um", pa.array(np.abs(e1)))

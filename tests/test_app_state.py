@@ -9,11 +9,13 @@ import numpy as np
 import pytest
 
 import gearcore
-from app import worker
+from app.jobs import Failure, solve
+from app.pool import SolverPool
+from app.runner import BUSY_MESSAGE, CRASH_MESSAGE, SessionRunner
 from app.state import (DashboardState, MAX_SAMPLES, Request, Run, expected_samples,
                        regime)
 from app.views import LogSlider, param_widget
-from app.worker import BUSY_MESSAGE, CRASH_MESSAGE, SessionRunner, SolverPool
+from gearcore.result import SIGNALS
 from gearcore import GearboxParams
 
 
@@ -309,7 +311,8 @@ class FakePool:
 
 
 def _answer(fut, status="ok"):
-    fut.set_result({"status": status, "signals": {}, "meta": {}, "params": {}})
+    empty = gearcore.Result({name: np.empty(0) for name in SIGNALS}, {}, {})
+    fut.set_result(empty if status == "ok" else Failure(status))
 
 
 def test_runner_coalesces_to_one_in_flight_and_the_newest_pending():
@@ -350,10 +353,10 @@ def test_runner_cancels_a_superseded_full_run():
 
 
 def test_worker_solve_reports_errors_as_data():
-    out = worker.solve(-1, 1, {"C_s": 0.0, "show_mesh": 2, "settle_mesh": 0}, "steady", 10.0)
-    assert out["status"] == "ok" and out["meta"]["N"] > 0
-    out = worker.solve(-1, 1, {"C_s": -5.0}, "steady", 10.0)
-    assert out["status"] == "error" and out["kind"] == "input" and "C_s" in out["message"]
+    out = solve(-1, 1, {"C_s": 0.0, "show_mesh": 2, "settle_mesh": 0}, "steady", 10.0)
+    assert isinstance(out, gearcore.Result) and out.meta["N"] > 0
+    out = solve(-1, 1, {"C_s": -5.0}, "steady", 10.0)
+    assert out.status == "error" and out.kind == "input" and "C_s" in out.message
 
 
 def test_runner_refuses_when_the_server_is_busy():

@@ -39,7 +39,7 @@ from gearcore.cli import main as cli_main
 from gearcore.params import MAX_PARAMS_FILE_BYTES
 
 from app import state as state_mod
-from app.worker import STEP_BUDGET, cost_message, estimate_steps
+from app.cost import cost_message, estimate_steps, STEP_BUDGET
 
 ROOT = Path(__file__).resolve().parents[1]
 DashboardState = state_mod.DashboardState

@@ -20,7 +20,8 @@ from pathlib import Path
 import pytest
 
 import gearcore
-from app import worker
+from app.pool import SolverPool
+from app.runner import CRASH_MESSAGE, JobCancelled, SessionRunner
 from app.state import DashboardState, Run
 from gearcore import GearboxParams
 
@@ -41,14 +42,14 @@ class Session:
     """One browser session without the browser: state -> runner -> state."""
 
     def __init__(self, pool, loop, **runner_kw):
-        self.runner = worker.SessionRunner(pool, on_result=self._result, on_error=self._error,
+        self.runner = SessionRunner(pool, on_result=self._result, on_error=self._error,
                                            loop=loop, **runner_kw)
         self.state = DashboardState(submit=self.runner.submit)
         self.results, self.errors = [], []
 
     def _result(self, gen, scenario, out):
         self.results.append(gen)
-        self.state.accept(Run(gen, scenario, out["signals"], out["meta"], out["params"]))
+        self.state.accept(Run(gen, scenario, out.signals, out.meta, out.params_dict()))
 
     def _error(self, gen, text):
         self.errors.append((gen, text))
@@ -124,7 +125,7 @@ def alive(pid):
 @pytest.fixture
 def pool():
     """A new pool per test, so no solve left over from another test is in the way."""
-    p = worker.SolverPool(workers=2, start_method="spawn")
+    p = SolverPool(workers=2, start_method="spawn", cache_mb=0)  # each job runs: no answer from the cache
     p.wait_ready(timeout=300)
     yield p
     p.kill_workers()
@@ -205,7 +206,7 @@ def test_sigkill_of_one_solve_spares_another_sessions_solve_in_flight(pool):
         await a.settle()
         await b.settle()
         assert a.state.message and a.state.message_kind == "danger"
-        assert a.errors[-1][1] == worker.CRASH_MESSAGE
+        assert a.errors[-1][1] == CRASH_MESSAGE
         assert not a.runner.resubmitted  # its own worker died: no second try
         # the other session's solve was sent again to the new pool, without a word
         assert not b.errors, b.errors
@@ -240,7 +241,7 @@ def test_sigkill_resubmits_a_solve_that_was_only_queued(pool):
         os.kill(victim, signal.SIGKILL)
         for s in (a, b, c):
             await s.settle()
-        assert a.errors and a.errors[-1][1] == worker.CRASH_MESSAGE
+        assert a.errors and a.errors[-1][1] == CRASH_MESSAGE
         for s in (b, c):
             assert not s.errors, s.errors
             assert s.runner.resubmitted == [s.state.generation]
@@ -411,7 +412,7 @@ def test_a_newer_job_of_the_same_tab_cancels_the_older(pool):
         t0 = time.monotonic()
         second = asyncio.ensure_future(s.runner.run_job(
             gearcore.simulate, _job_params(settle_mesh=3, show_mesh=3), "steady"))
-        with pytest.raises(worker.JobCancelled):
+        with pytest.raises(JobCancelled):
             await first
         assert time.monotonic() - t0 < 2.0
         r = await second
@@ -428,7 +429,7 @@ def test_closing_the_page_stops_its_job_and_frees_the_worker(pool):
         await _job_started(pool, s.runner)
         pid = await busy_worker(pool)
         s.close()
-        with pytest.raises(worker.JobCancelled):
+        with pytest.raises(JobCancelled):
             await asyncio.wait_for(task, 5.0)
         await quiet(pool, timeout=3.0)  # the worker is idle again, and alive
         assert alive(pid) and pool._jobs == 0

@@ -1,4 +1,4 @@
-"""The server-wide result cache of app/worker.py, and the memory release after a session closes.
+"""The server-wide result cache (app/cache.py), and the memory release after a session closes.
 
 Identical parameters are served from a result cache: a class at the defaults and
 the presets asks for the same runs.  The cache (`ResultCache`, one per
@@ -20,25 +20,34 @@ import time
 import numpy as np
 import pytest
 
-from app import worker
+from app import memory
+from app.cache import ResultCache
+from app.jobs import Failure, solve
+from app.memory import release_memory
+from app.pool import SolverPool
+from app.runner import BUSY_MESSAGE, SessionRunner, _noop
+from app.settings import CACHE_MB
 from app.state import DashboardState, Request, Run
+from gearcore import Result
+from gearcore.result import SIGNALS
 
 #: A short steady run (two mesh periods shown, none to settle).
 QUICK = {"show_mesh": 2, "settle_mesh": 0}
 
 
 def answer(n=100, **meta):
-    """A worker's "ok" answer with two signals of `n` float64 samples (16 n bytes)."""
-    return {"status": "ok", "signals": {"t": np.linspace(0.0, 1.0, n), "Kd": np.ones(n)},
-            "meta": {"N": 0.5, "solver": {"wall_time_s": 0.01}, **meta},
-            "params": {"C_s": 50.0, "faults": [{"kind": "broken", "tooth": 1}]}, "pid": 1}
+    """A worker's Result with two signals of `n` float64 samples (16 n bytes; the others empty)."""
+    signals = {name: np.empty(0) for name in SIGNALS}
+    signals.update(t=np.linspace(0.0, 1.0, n), Kd=np.ones(n))
+    return Result(signals, {"N": 0.5, "solver": {"wall_time_s": 0.01}, **meta},
+                  {"C_s": 50.0, "faults": [{"kind": "broken", "tooth": 1}]})
 
 
 class InlinePool:
     """A pool without processes: each submit solves at once in this process, and is counted."""
 
     def __init__(self, cache_mb=None):
-        self.cache = worker.ResultCache(cache_mb)
+        self.cache = ResultCache(cache_mb)
         self.submits = 0
 
     def acquire_slot(self):
@@ -53,7 +62,7 @@ class InlinePool:
     def submit(self, slot, generation, params, scenario, max_seconds):
         self.submits += 1
         fut = concurrent.futures.Future()
-        fut.set_result(worker.solve(slot, generation, params, scenario, max_seconds))
+        fut.set_result(solve(slot, generation, params, scenario, max_seconds))
         return None, fut
 
     def rebuild(self, ex):
@@ -88,7 +97,7 @@ def run_requests(pool, requests):
 
     async def main():
         rec = Recorder()
-        r = worker.SessionRunner(pool, rec.on_result, rec.on_error, loop=asyncio.get_running_loop(),
+        r = SessionRunner(pool, rec.on_result, rec.on_error, loop=asyncio.get_running_loop(),
                                  busy_wait=0)
         for req in requests:
             r.submit(req)
@@ -103,7 +112,7 @@ def run_requests(pool, requests):
 # ResultCache alone
 # ---------------------------------------------------------------------------
 def test_cache_key_is_canonical_in_the_parameters_and_names_the_scenario():
-    key = worker.ResultCache.key
+    key = ResultCache.key
     assert key({"a": 1.0, "b": [{"y": 1, "x": 2}]}, "steady") == \
         key({"b": [{"x": 2, "y": 1}], "a": 1.0}, "steady")
     assert key({"a": 1.0}, "steady") != key({"a": 1.0}, "full")
@@ -112,37 +121,36 @@ def test_cache_key_is_canonical_in_the_parameters_and_names_the_scenario():
 
 
 def test_cache_hit_is_a_marked_copy_and_the_stored_answer_stays_as_it_was():
-    c = worker.ResultCache(1.0)
+    c = ResultCache(1.0)
     out = answer()
     assert c.put("k", out)
     hit = c.get("k")
-    assert hit["meta"]["cached"] is True and "cached" not in out["meta"]
-    assert hit["signals"]["Kd"] is out["signals"]["Kd"]  # the arrays are shared, not copied
-    assert not hit["signals"]["Kd"].flags.writeable  # ... so nobody may change them
+    assert hit.meta["cached"] is True and "cached" not in out.meta
+    assert hit["Kd"] is out["Kd"]  # the arrays are shared, not copied
+    assert not hit["Kd"].flags.writeable  # ... so nobody may change them
     with pytest.raises(ValueError):
-        hit["signals"]["Kd"][0] = 2.0
+        hit["Kd"][0] = 2.0
     # a session changing its own containers changes nothing for the next one
-    hit["meta"]["N"] = -1.0
-    hit["signals"]["extra"] = np.zeros(3)
-    hit["params"]["faults"][0]["tooth"] = 7
+    hit.meta["N"] = -1.0
+    hit._signals["extra"] = np.zeros(3)
+    hit._params_dict["faults"][0]["tooth"] = 7
     again = c.get("k")
-    assert again["meta"]["N"] == 0.5 and "extra" not in again["signals"]
-    assert again["params"]["faults"][0]["tooth"] == 1
+    assert again.meta["N"] == 0.5 and "extra" not in again.signals
+    assert again.params_dict()["faults"][0]["tooth"] == 1
     assert (c.hits, c.misses) == (2, 0)
     assert c.get("other") is None and c.misses == 1
 
 
 def test_cache_keeps_only_successful_answers():
-    c = worker.ResultCache(1.0)
-    for out in ({"status": "cancelled"},
-                {"status": "error", "kind": "solver", "message": "stopped", "signals": {}}):
+    c = ResultCache(1.0)
+    for out in (Failure("cancelled"), Failure("error", "solver", "stopped")):
         assert not c.put("k", out)
     assert c.get("k") is None and len(c) == 0
 
 
 def test_cache_byte_limit_evicts_the_least_recently_used():
     n = 1000  # 16 kB per answer
-    c = worker.ResultCache(3.5 * 16 * n / 1e6)  # room for three
+    c = ResultCache(3.5 * 16 * n / 1e6)  # room for three
     for k in "abc":
         assert c.put(k, answer(n))
     assert c.nbytes == 3 * 16 * n
@@ -158,16 +166,16 @@ def test_cache_byte_limit_evicts_the_least_recently_used():
 
 def test_cache_size_comes_from_the_environment(monkeypatch):
     monkeypatch.delenv("GEARCORE_CACHE_MB", raising=False)
-    assert worker.ResultCache().max_bytes == int(worker.CACHE_MB * 1e6) == 256_000_000
+    assert ResultCache().max_bytes == int(CACHE_MB * 1e6) == 256_000_000
     monkeypatch.setenv("GEARCORE_CACHE_MB", "16")
-    assert worker.ResultCache().max_bytes == 16_000_000
+    assert ResultCache().max_bytes == 16_000_000
     monkeypatch.setenv("GEARCORE_CACHE_MB", "0")
-    c = worker.ResultCache()
+    c = ResultCache()
     assert not c.enabled and not c.put("k", answer()) and c.get("k") is None
     for bad in ("-1", "lots", "nan", "inf"):
         monkeypatch.setenv("GEARCORE_CACHE_MB", bad)
         with pytest.raises(ValueError, match="GEARCORE_CACHE_MB"):
-            worker.ResultCache()
+            ResultCache()
 
 
 # ---------------------------------------------------------------------------
@@ -179,8 +187,8 @@ def test_same_parameters_twice_are_solved_once():
     assert pool.submits == 1
     (g1, _, first), (g2, sc2, second) = rec.results
     assert (g1, g2, sc2) == (1, 2, "steady") and not rec.errors
-    assert "cached" not in first["meta"] and second["meta"]["cached"] is True
-    assert np.array_equal(first["signals"]["Kd"], second["signals"]["Kd"])
+    assert "cached" not in first.meta and second.meta["cached"] is True
+    assert np.array_equal(first["Kd"], second["Kd"])
     assert pool.cache.hits == 1
 
 
@@ -192,9 +200,9 @@ def test_another_seed_is_a_new_solve():
     rec = run_requests(pool, reqs)
     assert pool.submits == 2
     outs = [out for _, _, out in rec.results]
-    assert [out["meta"].get("cached", False) for out in outs] == [False, False, True]
-    assert outs[0]["meta"]["tooth_errors_um"] != outs[1]["meta"]["tooth_errors_um"]
-    assert outs[2]["meta"]["tooth_errors_um"] == outs[0]["meta"]["tooth_errors_um"]
+    assert [out.meta.get("cached", False) for out in outs] == [False, False, True]
+    assert outs[0].meta["tooth_errors_um"] != outs[1].meta["tooth_errors_um"]
+    assert outs[2].meta["tooth_errors_um"] == outs[0].meta["tooth_errors_um"]
 
 
 def test_a_failed_solve_is_not_cached():
@@ -211,8 +219,8 @@ def test_a_cache_hit_is_served_even_when_the_server_is_busy():
     pool.busy = lambda: True
     rec = run_requests(pool, [Request(2, dict(QUICK), "steady"), Request(3, {**QUICK, "seed": 9}, "steady")])
     assert pool.submits == 1
-    assert rec.results[0][2]["meta"]["cached"] is True
-    assert rec.errors == [(3, worker.BUSY_MESSAGE)]
+    assert rec.results[0][2].meta["cached"] is True
+    assert rec.errors == [(3, BUSY_MESSAGE)]
 
 
 def test_cache_off_with_zero_megabytes(monkeypatch):
@@ -220,7 +228,7 @@ def test_cache_off_with_zero_megabytes(monkeypatch):
     pool = InlinePool()
     rec = run_requests(pool, [Request(1, dict(QUICK), "steady"), Request(2, dict(QUICK), "steady")])
     assert pool.submits == 2
-    assert not any(out["meta"].get("cached") for _, _, out in rec.results)
+    assert not any(out.meta.get("cached") for _, _, out in rec.results)
 
 
 # ---------------------------------------------------------------------------
@@ -230,10 +238,10 @@ def test_cache_off_with_zero_megabytes(monkeypatch):
 def releases(monkeypatch):
     """Count `release_memory` calls; a short delay; no release in the last interval."""
     calls = []
-    monkeypatch.setattr(worker, "release_memory", lambda force=False: calls.append(force))
-    monkeypatch.setattr(worker, "RELEASE_DELAY", 0.05)
-    monkeypatch.setattr(worker, "_last_release", -1e9)
-    monkeypatch.setattr(worker, "_release_due", None)
+    monkeypatch.setattr(memory, "release_memory", lambda force=False: calls.append(force))
+    monkeypatch.setattr(memory, "RELEASE_DELAY", 0.05)
+    monkeypatch.setattr(memory, "_last_release", -1e9)
+    monkeypatch.setattr(memory, "_release_due", None)
     return calls
 
 
@@ -241,10 +249,10 @@ def test_closing_sessions_releases_memory_once_shortly_after(releases):
     async def main():
         pool = InlinePool(cache_mb=0)
         loop = asyncio.get_running_loop()
-        runners = [worker.SessionRunner(pool, print, print, loop=loop) for _ in range(5)]
+        runners = [SessionRunner(pool, print, print, loop=loop) for _ in range(5)]
         for r in runners:
             r.close()
-            assert r.on_result is worker._noop and r.on_error is worker._noop  # state let go
+            assert r.on_result is _noop and r.on_error is _noop  # state let go
         assert releases == []  # not in the close itself: the page is dropped after it
         await asyncio.sleep(0.3)
         assert len(releases) == 1  # five closes, one release
@@ -253,11 +261,11 @@ def test_closing_sessions_releases_memory_once_shortly_after(releases):
 
 
 def test_release_memory_runs_at_most_once_per_interval(monkeypatch):
-    monkeypatch.setattr(worker, "_last_release", -1e9)
+    monkeypatch.setattr(memory, "_last_release", -1e9)
     t0 = time.perf_counter()
-    assert worker.release_memory() is True
-    assert worker.release_memory() is False  # too soon
-    assert worker.release_memory(force=True) is True
+    assert release_memory() is True
+    assert release_memory() is False  # too soon
+    assert release_memory(force=True) is True
     assert time.perf_counter() - t0 < 5.0
 
 
@@ -266,7 +274,7 @@ def test_release_memory_runs_at_most_once_per_interval(monkeypatch):
 # ---------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def pool():
-    p = worker.SolverPool(workers=2, start_method="spawn", cache_mb=64)
+    p = SolverPool(workers=2, start_method="spawn", cache_mb=64)
     p.wait_ready(timeout=300)
     yield p
     p.kill_workers()
@@ -277,14 +285,14 @@ class Session:
     """One browser session without the browser: state -> runner -> state (as in test_faults)."""
 
     def __init__(self, pool, loop):
-        self.runner = worker.SessionRunner(pool, on_result=self._result, on_error=self._error,
+        self.runner = SessionRunner(pool, on_result=self._result, on_error=self._error,
                                            loop=loop)
         self.state = DashboardState(submit=self.runner.submit)
         self.metas, self.errors = [], []
 
     def _result(self, gen, scenario, out):
-        self.metas.append(out["meta"])
-        self.state.accept(Run(gen, scenario, out["signals"], out["meta"], out["params"]))
+        self.metas.append(out.meta)
+        self.state.accept(Run(gen, scenario, out.signals, out.meta, out.params_dict()))
 
     def _error(self, gen, text):
         self.errors.append((gen, text))
@@ -326,8 +334,8 @@ def test_a_second_session_at_the_same_values_is_served_without_a_solve(pool):
 class SlotPool(InlinePool):
     """An InlinePool that counts open pages as the real pool does (SolverPool's code)."""
 
-    open_session = worker.SolverPool.open_session
-    close_session = worker.SolverPool.close_session
+    open_session = SolverPool.open_session
+    close_session = SolverPool.close_session
 
     def __init__(self, cache_mb=None):
         super().__init__(cache_mb)
@@ -342,8 +350,8 @@ def test_the_cache_is_emptied_when_the_last_page_closes():
     async def main():
         loop = asyncio.get_running_loop()
         a, b = Recorder(), Recorder()
-        ra = worker.SessionRunner(pool, a.on_result, a.on_error, loop=loop, busy_wait=0)
-        rb = worker.SessionRunner(pool, b.on_result, b.on_error, loop=loop, busy_wait=0)
+        ra = SessionRunner(pool, a.on_result, a.on_error, loop=loop, busy_wait=0)
+        rb = SessionRunner(pool, b.on_result, b.on_error, loop=loop, busy_wait=0)
         ra.submit(Request(1, dict(QUICK), "steady"))
         await a.next()
         assert len(pool.cache) == 1

@@ -25,7 +25,10 @@ import pytest
 
 pytest.importorskip("panel")
 
-from app import worker  # noqa: E402
+from app.cache import ResultCache  # noqa: E402
+from app.cost import estimate_steps, HEAVY_STEPS  # noqa: E402
+from app.pool import SolverPool  # noqa: E402
+from app.runner import SessionRunner  # noqa: E402
 from app.state import DashboardState, Run  # noqa: E402
 from gearcore import GearboxParams  # noqa: E402
 
@@ -243,24 +246,24 @@ def test_heavy_solves_leave_a_worker_to_the_other_pages():
     import asyncio
 
     heavy = GearboxParams(I_1p=1e-4, I_2p=1e-4).to_dict()
-    assert worker.estimate_steps(heavy, "full")[0] > worker.HEAVY_STEPS
+    assert estimate_steps(heavy, "full")[0] > HEAVY_STEPS
 
     class Page:
         def __init__(self, pool, loop):
-            self.runner = worker.SessionRunner(pool, on_result=self._result, on_error=self._error,
-                                               loop=loop, cache=worker.ResultCache(0))
+            self.runner = SessionRunner(pool, on_result=self._result, on_error=self._error,
+                                               loop=loop, cache=ResultCache(0))
             self.state = DashboardState(submit=self.runner.submit)
             self.answered = None
 
         def _result(self, gen, scenario, out):
             self.answered = time.monotonic()
-            self.state.accept(Run(gen, scenario, out["signals"], out["meta"], out["params"]))
+            self.state.accept(Run(gen, scenario, out.signals, out.meta, out.params_dict()))
 
         def _error(self, gen, text):
             self.answered = time.monotonic()
             self.state.fail(gen, text)
 
-    pool = worker.SolverPool(workers=2, start_method="spawn", cache_mb=0)
+    pool = SolverPool(workers=2, start_method="spawn", cache_mb=0)
     pool.wait_ready(timeout=300)
 
     async def main():
