@@ -1,5 +1,5 @@
-"""Faults survived: a killed or frozen solver process, a solve past its time limit,
-a restarted server (issue 6, item 4).
+"""app/pool.py with real workers: faults survived (a killed or frozen solver process, a
+solve past its time limit, a restarted server; issue 6, item 4) and the tab jobs' limits.
 
 The dashboard's sessions are driven here without a browser, wired the way
 app/views.py wires them: a `DashboardState` whose requests go to a

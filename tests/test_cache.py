@@ -1,4 +1,4 @@
-"""The server-wide result cache (app/cache.py), and the memory release after a session closes.
+"""The server-wide result cache (app/cache.py), alone and behind the session runner.
 
 Identical parameters are served from a result cache: a class at the defaults and
 the presets asks for the same runs.  The cache (`ResultCache`, one per
@@ -8,7 +8,7 @@ keeps only successful answers, is bounded by the bytes of their signal arrays
 marked ``meta["cached"]``.
 
 Most tests use a pool that solves in this process at once (`InlinePool`); the
-last ones use a real pool of spawned workers, wired like tests/test_faults.py.
+last ones use a real pool of spawned workers, wired like tests/test_pool.py.
 """
 
 from __future__ import annotations
@@ -20,12 +20,10 @@ import time
 import numpy as np
 import pytest
 
-from app import memory
 from app.cache import ResultCache
 from app.jobs import Failure, solve
-from app.memory import release_memory
 from app.pool import SolverPool
-from app.runner import BUSY_MESSAGE, SessionRunner, _noop
+from app.runner import BUSY_MESSAGE, SessionRunner
 from app.settings import CACHE_MB
 from app.state import DashboardState, Request, Run
 from gearcore import Result
@@ -232,44 +230,6 @@ def test_cache_off_with_zero_megabytes(monkeypatch):
 
 
 # ---------------------------------------------------------------------------
-# Memory release after a session closes
-# ---------------------------------------------------------------------------
-@pytest.fixture
-def releases(monkeypatch):
-    """Count `release_memory` calls; a short delay; no release in the last interval."""
-    calls = []
-    monkeypatch.setattr(memory, "release_memory", lambda force=False: calls.append(force))
-    monkeypatch.setattr(memory, "RELEASE_DELAY", 0.05)
-    monkeypatch.setattr(memory, "_last_release", -1e9)
-    monkeypatch.setattr(memory, "_release_due", None)
-    return calls
-
-
-def test_closing_sessions_releases_memory_once_shortly_after(releases):
-    async def main():
-        pool = InlinePool(cache_mb=0)
-        loop = asyncio.get_running_loop()
-        runners = [SessionRunner(pool, print, print, loop=loop) for _ in range(5)]
-        for r in runners:
-            r.close()
-            assert r.on_result is _noop and r.on_error is _noop  # state let go
-        assert releases == []  # not in the close itself: the page is dropped after it
-        await asyncio.sleep(0.3)
-        assert len(releases) == 1  # five closes, one release
-
-    asyncio.run(main())
-
-
-def test_release_memory_runs_at_most_once_per_interval(monkeypatch):
-    monkeypatch.setattr(memory, "_last_release", -1e9)
-    t0 = time.perf_counter()
-    assert release_memory() is True
-    assert release_memory() is False  # too soon
-    assert release_memory(force=True) is True
-    assert time.perf_counter() - t0 < 5.0
-
-
-# ---------------------------------------------------------------------------
 # With real workers
 # ---------------------------------------------------------------------------
 @pytest.fixture(scope="module")
@@ -282,7 +242,7 @@ def pool():
 
 
 class Session:
-    """One browser session without the browser: state -> runner -> state (as in test_faults)."""
+    """One browser session without the browser: state -> runner -> state (as in test_pool)."""
 
     def __init__(self, pool, loop):
         self.runner = SessionRunner(pool, on_result=self._result, on_error=self._error,
