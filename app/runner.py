@@ -134,9 +134,9 @@ class SessionRunner:
     Parameters
     ----------
     pool : SolverPool
-    on_result : callable(generation, scenario, gearcore.Result)
-    on_error : callable(generation, message)
-    on_progress : callable(generation, fraction)
+    on_result, on_error, on_progress : callable
+        ``on_result(generation, scenario, gearcore.Result)``, ``on_error(generation,
+        message)``, ``on_progress(generation, fraction)``.
     loop : asyncio event loop, optional
         The server's loop (the running one by default).
     max_seconds : dict, optional
@@ -146,8 +146,7 @@ class SessionRunner:
     cache : ResultCache, optional
         Default: the pool's (``pool.cache``; none if the pool has none).
     busy_wait : float, optional
-        How long a request waits for room in a full queue before "busy" [s];
-        default ``$GEARCORE_BUSY_WAIT``.
+        Wait for room in a full queue before "busy" [s]; default ``$GEARCORE_BUSY_WAIT``.
     """
 
     def __init__(self, pool, on_result, on_error, on_progress=None, loop=None,
@@ -412,10 +411,9 @@ class SessionRunner:
     def close(self):
         """The session ended: stop its solves, free its slot, drop its callbacks.
 
-        The slot is freed once the solve in flight (cancelled here) has ended, so
-        a new session cannot inherit it while a worker still writes to it.  The
-        memory of the closed page is handed back a moment later
-        (`app.memory.release_memory`, at most once every few seconds).
+        The slot is freed once the solve in flight (cancelled here) has ended, so a new
+        session cannot inherit it while a worker still writes to it; the page's memory
+        is handed back a moment later (`app.memory.release_memory_soon`).
         """
         if self._closed:
             return
