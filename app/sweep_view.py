@@ -31,6 +31,8 @@ from bokeh.palettes import Category10_10
 from bokeh.plotting import figure
 
 import gearcore
+from gearcore.render import coupling_damping_figure
+from gearcore.sweep import read_table
 
 from .diagnostics_view import held, on_doc, params_of
 from .jobs import fig5_job, likeness_job, resonance_job  # run in the workers: no panel there
@@ -104,8 +106,6 @@ class SweepView(pn.viewable.Viewer):
     def set_table(self, table, x=None, y=None, group=None):
         """Show a `pyarrow.Table` (or a Parquet path)."""
         if isinstance(table, (str, bytes)) or hasattr(table, "__fspath__"):
-            from gearcore.sweep import read_table
-
             table = read_table(table)
         self._cols = _columns(table)
         numeric = [n for n, v in self._cols.items() if v.dtype.kind in "fi" and n != "point"]
@@ -135,8 +135,6 @@ class SweepView(pn.viewable.Viewer):
             self._generic.visible = True
             return
         self._generic.visible = False  # the same curves on a linear axis: the log one only
-        from gearcore.render import coupling_damping_figure
-
         curve = {"C_s": c["C_s"], "r_Kd_Da": c["r_Kd_Da"], "r_Kd_Dv": c["r_Kd_Dv"],
                  "least": float(c["least_C_s"][0]), "estimate": float(c["estimate_C_s"][0])}
         fig = coupling_damping_figure(curve, width=900, height=340)
