@@ -21,7 +21,8 @@ force that explains the measurement.
 Every solver job goes through ``compute(fn, *args)`` (the dashboard's helper
 that runs a function in a worker process) from one place, `_submit`.  The
 fit's bookkeeping runs in a thread of the server; the solves it asks for are
-sent to the workers from there through the event loop.
+sent to the workers from there through the event loop.  The figures are drawn by
+`app.measurement_plots.MeasurementPlots`.
 """
 
 from __future__ import annotations
@@ -29,16 +30,14 @@ from __future__ import annotations
 import asyncio
 import math
 
-import numpy as np
 import panel as pn
 import param
-from bokeh.models import ColumnDataSource, DataTable, NumberFormatter, TableColumn
-from bokeh.plotting import figure
 
-from gearcore.fit import DEFAULT_ALPHA, Comparison, FitError, fault_list, fit_record, model_spectrum
+from gearcore.fit import DEFAULT_ALPHA, fault_list, fit_record, model_spectrum
 from gearcore.measurement import FORMATS, MeasurementError, analyse_upload
 
-from .diagnostics_view import held, on_doc
+from .diagnostics_view import on_doc
+from .measurement_plots import MeasurementPlots
 from .uploads import ChunkedUpload
 
 __all__ = ["MeasurementView", "MAX_MEASUREMENT_BYTES"]
@@ -84,40 +83,7 @@ class MeasurementView(pn.viewable.Viewer):
 
     # -- layout -------------------------------------------------------------
     def _build(self):
-        tools = "pan,wheel_zoom,box_zoom,reset,save"
-        self.raw_src = ColumnDataSource({"t": [], "x": []}, name="meas_raw")
-        self.edge_src = ColumnDataSource({"t": [], "y0": [], "y1": []}, name="meas_edges")
-        self.fig_raw = figure(height=220, sizing_mode="stretch_width", tools=tools,
-                              title="Recorded housing acceleration and the tach's revolution marks",
-                              x_axis_label="time [s]", y_axis_label="acceleration [m/s²]")
-        self.fig_raw.line("t", "x", source=self.raw_src, color="#1f77b4", line_width=1)
-        self.fig_raw.segment("t", "y0", "t", "y1", source=self.edge_src, color="#d62728",
-                             line_width=1, line_alpha=0.7, legend_label="revolution mark (tooth 0)")
-        self.fig_raw.legend.location = "top_right"
-        self.avg_src = ColumnDataSource({"teeth": [], "measured": [], "model": []}, name="meas_avg")
-        self.fig_avg = figure(height=260, sizing_mode="stretch_width", tools=tools,
-                              title="Synchronous average: measured, and the model for the current "
-                                    "parameters through the estimated path",
-                              x_axis_label="pinion angle [tooth pitches; tooth k meshes from k]",
-                              y_axis_label="acceleration [m/s²]")
-        self.fig_avg.line("teeth", "measured", source=self.avg_src, color="#1f77b4",
-                          legend_label="measured average")
-        self.fig_avg.line("teeth", "model", source=self.avg_src, color="#ff7f0e", line_dash="dashed",
-                          legend_label="model through the path")
-        self.fig_avg.legend.location = "top_right"
-        self.bar_src = ColumnDataSource({"tooth": [], "share": []}, name="meas_teeth")
-        self.fig_bar = figure(height=220, sizing_mode="stretch_width", tools="save,reset",
-                              title="Energy of the difference signal per pinion tooth",
-                              x_axis_label="pinion tooth (MODEL.md numbering)",
-                              y_axis_label="share of the energy [%]")
-        self.fig_bar.vbar(x="tooth", top="share", source=self.bar_src, width=0.8, color="#2ca02c")
-        self.rank_src = ColumnDataSource({"kind": [], "tooth": [], "score": []}, name="meas_rank")
-        self.table = DataTable(source=self.rank_src, height=240, sizing_mode="stretch_width",
-                               index_position=None, columns=[
-                                   TableColumn(field="kind", title="fault"),
-                                   TableColumn(field="tooth", title="tooth"),
-                                   TableColumn(field="score", title="chi-square explained",
-                                               formatter=NumberFormatter(format="0.0"))])
+        self.plots = plots = MeasurementPlots(self.doc)
         self.upload = ChunkedUpload(on_file=lambda n, d: self._on_file("measurement", n, d),
                                     on_too_large=self._too_large, max_bytes=MAX_MEASUREMENT_BYTES,
                                     css_classes=["gc-meas-load"], height=90)
@@ -152,11 +118,11 @@ class MeasurementView(pn.viewable.Viewer):
                    pn.Column(pn.pane.Markdown("**Baseline** (optional: the same gearbox in good "
                                               "condition)"), self.upload_base)),
             options, self.status,
-            pn.pane.Bokeh(self.fig_raw, sizing_mode="stretch_width"),
-            pn.pane.Bokeh(self.fig_avg, sizing_mode="stretch_width"),
-            pn.Row(pn.pane.Bokeh(self.fig_bar, sizing_mode="stretch_width"),
+            pn.pane.Bokeh(plots.fig_raw, sizing_mode="stretch_width"),
+            pn.pane.Bokeh(plots.fig_avg, sizing_mode="stretch_width"),
+            pn.Row(pn.pane.Bokeh(plots.fig_bar, sizing_mode="stretch_width"),
                    pn.Column(pn.Row(self.fit_button, self.use_button), self.progress, self.verdict,
-                             self.table, sizing_mode="stretch_width"),
+                             plots.table, sizing_mode="stretch_width"),
                    sizing_mode="stretch_width"),
             sizing_mode="stretch_width")
 
@@ -227,42 +193,17 @@ class MeasurementView(pn.viewable.Viewer):
         self._say(text)
         if which == "measurement":
             self.fit_button.disabled = True
-            with held(self.doc):
-                for src in (self.raw_src, self.edge_src, self.avg_src, self.bar_src):
-                    src.data = {k: [] for k in src.data}
+            self.plots.clear()
 
     def _show(self, which, out, model, gen):
         if gen != self._gens[which]:
             return  # a newer load of this file is on its way
-        a = out["average"]
         if which == "baseline":
             self._say(self._describe(out, "Baseline"))
             return
         self._say(self._describe(out, "Measurement"))
         self.fit_button.disabled = False
-        lo, hi = float(np.min(out["raw_x"])), float(np.max(out["raw_x"]))
-        with held(self.doc):
-            self.raw_src.data = {"t": out["raw_t"], "x": out["raw_x"]}
-            self.edge_src.data = {"t": out["edges"], "y0": np.full(len(out["edges"]), lo),
-                                  "y1": np.full(len(out["edges"]), hi)}
-            M = a.x.size
-            teeth = np.arange(M) * a.z1 / M
-            measured = a.x
-            model_x = np.full(M, np.nan)
-            if model is not None:
-                try:
-                    comp = Comparison.build(a, model)
-                    n = comp.n_max
-                    pred = np.zeros(M // 2 + 1, complex)
-                    pred[:n + 1] = comp.predict(model)
-                    model_x = np.fft.irfft(pred * M, n=M)
-                    meas = np.zeros(M // 2 + 1, complex)
-                    meas[:n + 1] = a.spectrum[:n + 1]
-                    measured = np.fft.irfft(meas * M, n=M)
-                except FitError as exc:
-                    self._say(self.status.object + f"\nThe model cannot be compared: {exc}")
-            self.avg_src.data = {"teeth": teeth, "measured": measured, "model": model_x}
-            self.bar_src.data = {"tooth": np.arange(a.z1), "share": 100 * a.tooth_energy}
+        self.plots.show(out, model, lambda text: self._say(self.status.object + "\n" + text))
 
     @staticmethod
     def _describe(out, what):
@@ -329,10 +270,7 @@ class MeasurementView(pn.viewable.Viewer):
         self.fit_button.disabled = False
         self.use_button.disabled = False
         self.verdict.object = self.verdict_text(res)
-        with held(self.doc):
-            top = res.ranking[:12]
-            self.rank_src.data = {"kind": [r["kind"] for r in top], "tooth": [r["tooth"] for r in top],
-                                  "score": [r["score"] for r in top]}
+        self.plots.show_ranking(res)
 
     @staticmethod
     def verdict_text(res):
