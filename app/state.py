@@ -3,7 +3,7 @@
 A plain `param.Parameterized` (no panel import), so it can be tested without a
 browser.  Data flows one way: a control calls a method here, which validates the
 change with `gearcore.GearboxParams` and hands one request to the session's
-runner (`app.worker.SessionRunner`, created and owned here); the runner hands
+runner (`app.runner.SessionRunner`, created and owned here); the runner hands
 the answer back to `_answered`, the one entry of results, which makes it the
 `Run` shown (a `gearcore.Result`) through `accept` / `fail`, and the views watch
 `run`, `busy`, `progress` and `message`.
@@ -43,7 +43,7 @@ from gearcore.params import MAX_PARAMS_FILE_BYTES
 from .link import (REF_PREFIX, SCENARIOS, VIEW_KEYS, link_query, params_query,
                    read_link, read_reference)
 from .run import RESONANCE_BAND, Run, as_run, regime
-from .worker import BUSY_MESSAGE, MAX_SECONDS, SessionRunner, solve
+from .runner import BUSY_MESSAGE, JobCancelled, SessionRunner
 
 __all__ = ["DashboardState", "Request", "Run", "as_run", "regime", "RESONANCE_BAND", "SCENARIOS",
            "MAX_SAMPLES", "expected_samples", "VIEW_KEYS", "REF_PREFIX", "params_query"]
@@ -78,7 +78,7 @@ class DashboardState(param.Parameterized):
 
     Parameters
     ----------
-    pool : app.worker.SolverPool, optional
+    pool : app.pool.SolverPool, optional
         The server's workers: the state creates this session's `runner` on it, hands
         it every request and takes its answers (`_answered`).
     call_soon : callable, optional
@@ -420,15 +420,14 @@ class DashboardState(param.Parameterized):
 
     async def _pin_solved(self, p, scenario):
         try:
-            out = await self.runner.run_job(solve, -1, 0, p.to_dict(), scenario,
-                                            MAX_SECONDS[scenario])
+            r = await self.runner.run_job(gearcore.simulate, p.to_dict(), scenario, lane="pin")
+        except JobCancelled:
+            return  # the page closed meanwhile: nobody to tell
         except Exception as exc:  # noqa: BLE001 - reported, the page goes on
-            out = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
-        if isinstance(out, dict) and out.get("status") != "ok":
             self._call_soon(self._say, "The link's pinned reference could not be solved: "
-                            f"{out.get('message', out.get('status'))}", "warning")
+                            f"{exc}", "warning")
             return
-        self._call_soon(setattr, self, "reference", as_run(0, scenario, out))
+        self._call_soon(setattr, self, "reference", as_run(0, scenario, r))
 
     # -- status -------------------------------------------------------------
     def status(self):

@@ -3,7 +3,7 @@
 `Dashboard` is a `pn.viewable.Viewer` built once per browser session.  It holds
 
 - the session state (`app.state.DashboardState`), which owns the session's runner
-  on the server's `SolverPool` (app/worker.py) and receives every answer;
+  on the server's `SolverPool` (app/pool.py) and receives every answer;
 - the controls, generated from the parameter declaration (`app.controls.Controls`);
 - the plots view: the five panels, their window, zoom and readouts
   (`app.plots_view.PlotsView`), the busy line and messages (`StatusBar`);
@@ -38,7 +38,7 @@ from .session import (FIRST_SOLVE_MS, FULL_MESSAGE, MAX_SESSIONS, Address, Trail
 from .state import DashboardState
 from .tabs import TAB_NAMES, Tabs
 from .text import safe_location
-from .worker import get_pool
+from .pool import get_pool
 
 #: Each request and its fate, at DEBUG: shown with GEARCORE_LOG_SOLVES=1 (app_hooks.py)
 log = logging.getLogger("gearcore.app")
@@ -177,7 +177,7 @@ class Dashboard(pn.viewable.Viewer):
 
     def _closed(self, session_context):
         # the runner frees its slot and, a moment later, hands the memory of closed pages
-        # back to the system (app.worker.release_memory)
+        # back to the system (app.memory.release_memory)
         self.state.close()
         closed(self)
 

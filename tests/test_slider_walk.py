@@ -23,7 +23,7 @@ import pytest
 pytest.importorskip("panel")
 
 import gearcore  # noqa: E402
-from app import worker  # noqa: E402
+from app import jobs  # noqa: E402
 from app.controls import LogSlider  # noqa: E402
 from app.views import Dashboard  # noqa: E402
 from test_app_state import FakePool  # noqa: E402
@@ -34,7 +34,7 @@ class InlinePool(FakePool):
 
     def submit(self, slot, generation, params, scenario, max_seconds):
         fut = concurrent.futures.Future()
-        fut.set_result(worker.solve(-1, generation, params, scenario, max_seconds))
+        fut.set_result(jobs.solve(-1, generation, params, scenario, max_seconds))
         return None, fut
 
 

@@ -1,5 +1,5 @@
-"""Faults survived: a killed or frozen solver process, a solve past its time limit,
-a restarted server (issue 6, item 4).
+"""app/pool.py with real workers: faults survived (a killed or frozen solver process, a
+solve past its time limit, a restarted server; issue 6, item 4) and the tab jobs' limits.
 
 The dashboard's sessions are driven here without a browser, wired the way
 app/views.py wires them: a `DashboardState` whose requests go to a
@@ -14,18 +14,18 @@ from __future__ import annotations
 import asyncio
 import os
 import signal
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
+import gearcore
+from app.pool import SolverPool
+from app.runner import CRASH_MESSAGE, JobCancelled, SessionRunner
+from app.state import DashboardState, Run
+from gearcore import GearboxParams
+
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-worker = pytest.importorskip("app.worker")
-from app.state import DashboardState, Run  # noqa: E402
-from gearcore import GearboxParams  # noqa: E402
 
 pytestmark = pytest.mark.slow
 
@@ -42,14 +42,14 @@ class Session:
     """One browser session without the browser: state -> runner -> state."""
 
     def __init__(self, pool, loop, **runner_kw):
-        self.runner = worker.SessionRunner(pool, on_result=self._result, on_error=self._error,
+        self.runner = SessionRunner(pool, on_result=self._result, on_error=self._error,
                                            loop=loop, **runner_kw)
         self.state = DashboardState(submit=self.runner.submit)
         self.results, self.errors = [], []
 
     def _result(self, gen, scenario, out):
         self.results.append(gen)
-        self.state.accept(Run(gen, scenario, out["signals"], out["meta"], out["params"]))
+        self.state.accept(Run(gen, scenario, out.signals, out.meta, out.params_dict()))
 
     def _error(self, gen, text):
         self.errors.append((gen, text))
@@ -125,7 +125,7 @@ def alive(pid):
 @pytest.fixture
 def pool():
     """A new pool per test, so no solve left over from another test is in the way."""
-    p = worker.SolverPool(workers=2, start_method="spawn")
+    p = SolverPool(workers=2, start_method="spawn", cache_mb=0)  # each job runs: no answer from the cache
     p.wait_ready(timeout=300)
     yield p
     p.kill_workers()
@@ -206,7 +206,7 @@ def test_sigkill_of_one_solve_spares_another_sessions_solve_in_flight(pool):
         await a.settle()
         await b.settle()
         assert a.state.message and a.state.message_kind == "danger"
-        assert a.errors[-1][1] == worker.CRASH_MESSAGE
+        assert a.errors[-1][1] == CRASH_MESSAGE
         assert not a.runner.resubmitted  # its own worker died: no second try
         # the other session's solve was sent again to the new pool, without a word
         assert not b.errors, b.errors
@@ -241,7 +241,7 @@ def test_sigkill_resubmits_a_solve_that_was_only_queued(pool):
         os.kill(victim, signal.SIGKILL)
         for s in (a, b, c):
             await s.settle()
-        assert a.errors and a.errors[-1][1] == worker.CRASH_MESSAGE
+        assert a.errors and a.errors[-1][1] == CRASH_MESSAGE
         for s in (b, c):
             assert not s.errors, s.errors
             assert s.runner.resubmitted == [s.state.generation]
@@ -376,8 +376,6 @@ async def _job_started(pool, runner, timeout=TIMEOUT):
 
 
 def test_a_job_is_counted_and_answers_through_the_runner(pool):
-    import gearcore
-
     async def main():
         s = Session(pool, asyncio.get_running_loop())
         task = asyncio.ensure_future(s.runner.run_job(gearcore.simulate, _job_params(), "full"))
@@ -392,8 +390,6 @@ def test_a_job_is_counted_and_answers_through_the_runner(pool):
 
 
 def test_a_job_past_its_time_limit_is_stopped_in_its_worker(pool):
-    import gearcore
-
     async def main():
         s = Session(pool, asyncio.get_running_loop())
         s.runner.job_seconds = 0.5
@@ -409,8 +405,6 @@ def test_a_job_past_its_time_limit_is_stopped_in_its_worker(pool):
 
 
 def test_a_newer_job_of_the_same_tab_cancels_the_older(pool):
-    import gearcore
-
     async def main():
         s = Session(pool, asyncio.get_running_loop())
         first = asyncio.ensure_future(s.runner.run_job(gearcore.simulate, _job_params(), "full"))
@@ -418,7 +412,7 @@ def test_a_newer_job_of_the_same_tab_cancels_the_older(pool):
         t0 = time.monotonic()
         second = asyncio.ensure_future(s.runner.run_job(
             gearcore.simulate, _job_params(settle_mesh=3, show_mesh=3), "steady"))
-        with pytest.raises(worker.JobCancelled):
+        with pytest.raises(JobCancelled):
             await first
         assert time.monotonic() - t0 < 2.0
         r = await second
@@ -429,15 +423,13 @@ def test_a_newer_job_of_the_same_tab_cancels_the_older(pool):
 
 
 def test_closing_the_page_stops_its_job_and_frees_the_worker(pool):
-    import gearcore
-
     async def main():
         s = Session(pool, asyncio.get_running_loop())
         task = asyncio.ensure_future(s.runner.run_job(gearcore.simulate, _job_params(), "full"))
         await _job_started(pool, s.runner)
         pid = await busy_worker(pool)
         s.close()
-        with pytest.raises(worker.JobCancelled):
+        with pytest.raises(JobCancelled):
             await asyncio.wait_for(task, 5.0)
         await quiet(pool, timeout=3.0)  # the worker is idle again, and alive
         assert alive(pid) and pool._jobs == 0
@@ -448,8 +440,6 @@ def test_closing_the_page_stops_its_job_and_frees_the_worker(pool):
 def test_jobs_leave_a_worker_to_the_interactive_solves(pool):
     """Two pages start a long job each: one waits for the other, and a third page's
     steady solve answers at once beside them (2 workers: jobs take at most 1)."""
-    import gearcore
-
     async def main():
         loop = asyncio.get_running_loop()
         a, b, c = (Session(pool, loop) for _ in range(3))
@@ -470,8 +460,6 @@ def test_jobs_leave_a_worker_to_the_interactive_solves(pool):
 
 
 def test_a_job_refused_before_it_starts_when_its_runs_would_be_too_stiff(pool):
-    import gearcore
-
     async def main():
         s = Session(pool, asyncio.get_running_loop())
         stiff = GearboxParams(I_1p=1e-6, I_2p=1e-6).to_dict()
@@ -485,8 +473,6 @@ def test_a_job_refused_before_it_starts_when_its_runs_would_be_too_stiff(pool):
 
 
 def test_shutdown_stops_workers_in_the_middle_of_a_job_at_once(pool):
-    import gearcore
-
     async def main():
         s = Session(pool, asyncio.get_running_loop())
         task = asyncio.ensure_future(s.runner.run_job(gearcore.simulate, _job_params(), "full"))
