@@ -55,6 +55,7 @@ import multiprocessing as mp
 import os
 import random
 import socket
+import signal
 import statistics
 import subprocess
 import sys
@@ -166,13 +167,41 @@ class Server:
         lines = self.log.read_text(errors="replace").splitlines()
         return [ln for ln in lines if " ERROR " in ln or "Traceback" in ln or ln.startswith("ERROR")]
 
+    def descendants(self):
+        """Pids of the server's child processes and theirs (its solver workers)."""
+        found, todo = [], [self.pid]
+        while todo:
+            pid = todo.pop()
+            for task in Path(f"/proc/{pid}/task").glob("*"):
+                try:
+                    kids = [int(k) for k in (task / "children").read_text().split()]
+                except OSError:
+                    continue
+                found.extend(kids)
+                todo.extend(kids)
+        return found
+
     def stop(self):
+        """Stop the server; workers it leaves behind are killed (and counted in
+        `self.leftovers`), so that the next run does not share the cores with them."""
+        kids = self.descendants()
         self.proc.terminate()
         try:
             self.proc.wait(timeout=20)
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
+        time.sleep(2.0)
+        self.leftovers = 0
+        for pid in kids:
+            try:
+                os.kill(pid, signal.SIGKILL)
+                self.leftovers += 1
+            except OSError:  # gone already, as it should be
+                pass
+        if self.leftovers:
+            print(f"  the server left {self.leftovers} worker process(es) running after it stopped: "
+                  "killed", flush=True)
         self._fh.close()
 
 
