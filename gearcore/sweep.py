@@ -782,7 +782,7 @@ def fig5_curves(base=None, e_um=None):
     "(0.5; e; 0)", "(0.5; -e; 0)": a_e, the sign of the error, the roughness), and
     ``e_um``, the size of the error |e1_um|. [um]
     """
-    pa, _ = _pa()
+    pa, _ = pyarrow_modules()
     t = sweep(points=fig5_points(e_um), base=base, workers=0, indicators=False, progress=False)
     e1 = t.column("e1_um").to_pylist()
     # the sign bit, so that the (0.5; -e; 0) mode keeps its label at e = -0.0
