@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["SCENARIOS", "load_torque", "period_of", "sample_times", "initial_state"]
+__all__ = ["SCENARIOS", "load_torque", "period_of", "sample_times"]
 
 #: The scenario names and what each is.
 SCENARIOS = {
