@@ -65,10 +65,14 @@ import time
 import urllib.request
 from pathlib import Path
 
+from app.controls import LogSlider
+
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ["Kd", "Da", "Dv", "Kd1", "Ad"]
 #: Sliders whose every value in range is valid on its own (no cross-condition).
 SLIDERS = ["C_s", "e1_um", "l_um", "mu"]
+#: C_s values a page is set to: the series its slider snaps to (app.controls.LogSlider), up to 2000
+C_S_SERIES = [v * 10.0 ** k for k in range(4) for v in LogSlider.NICE if v * 10.0 ** k <= 2000]
 CHANGE_TIMEOUT = 10.0  # s
 OPEN_TIMEOUT = 120.0  # s: opening is timed, and only counted an error past this
 CHROMIUM = os.environ.get("GEARCORE_CHROMIUM", "/usr/bin/chromium")
@@ -320,7 +324,11 @@ class ClientSession(threading.Thread):
             name = self.rng.choice(SLIDERS)
             w = widgets[name]
             step = getattr(w, "step", None) or (w.end - w.start) / 1000
-            while True:
+            while name == "C_s":  # a position of the slider's series (LogSlider), not the one shown
+                value = LogSlider.to_u(self.rng.choice(C_S_SERIES))
+                if abs(value - w.value) > 1e-9 and (name, value) not in seen:
+                    break
+            while name != "C_s":
                 # a value on the slider's grid, clearly away from the current one: two floats
                 # a rounding apart (0.095 and 0.09500000000000001) are one slider value, and
                 # the page rightly does not solve again for it
@@ -512,7 +520,7 @@ window.gcl = {
     return s + ':' + y.length },
   async change(value, timeout) {
     const f0 = %(names)s.map(n => gcl.fp(n)), t0 = performance.now()
-    gcl.widget('C_s').value = value
+    gcl.widget('C_s').value = Math.log10(1 + value)  // the slider's track is u = log10(1 + C_s)
     while (performance.now() - t0 < timeout) {
       await new Promise(r => setTimeout(r, 4))
       if (%(names)s.every((n, i) => gcl.fp(n) !== f0[i])) return performance.now() - t0
@@ -554,8 +562,12 @@ class BrowserPage(threading.Thread):
                 page.wait_for_function("gcl.ready()", timeout=60_000, polling=50)
                 self.results["browser_open"].append(time.monotonic() - t0)
                 self.results["opened_at"].append(time.monotonic())
+                # C_s from the slider's series (app.controls.LogSlider snaps to it), never
+                # the value in force: another position between two series values would be
+                # the same run, and the page rightly sends no new plots for it
+                value = 0.0
                 while time.monotonic() < self.results["stop"][0]:
-                    value = round(rng.uniform(0, 2000))
+                    value = rng.choice([v for v in C_S_SERIES if v != value])
                     t0 = time.monotonic()
                     ms = page.evaluate("([v, t]) => gcl.change(v, t)", [value, CHANGE_TIMEOUT * 1000])
                     if ms < 0:
