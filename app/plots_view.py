@@ -38,6 +38,11 @@ _BUSY_CSS = """
 """
 #: Wait after a zoom or pan before the window is re-sliced. [ms]
 ZOOM_DEBOUNCE_MS = 50
+#: The page is sent the samples of the window shown widened by this many window widths on
+#: each side (every sample: full resolution), not the whole record: a drag of a slider
+#: moves a tenth of the bytes of the default 3 T window through the page, and a pan or
+#: zoom-out of up to half a window shows data at once while the new window's are sent.
+SEND_MARGIN = 0.5
 #: A solve shows "solving" on the busy line once it has run this long. [ms]
 BUSY_SHOW_MS = 150
 #: During a series of answers (a drag), the overview strip, the readout and the status line
@@ -298,7 +303,7 @@ class PlotsView:
         # a new run: y ranges from the whole record sent (steady axes while a slider is
         # dragged: every rescaled axis redraws its labels); a zoom or pan: from the window
         fr = frame(run.as_mapping(), s.x_unit, _inside(window, run, s.x_unit), ref, y_hint=hint,
-                   whole_record=True, clip=clip, y_window=False)
+                   whole_record=True, clip=clip, y_window=False, margin=SEND_MARGIN)
         self._show(fr, set_window=True, status=self._status_html())
         self.drawn = {"scenario": run.scenario, "x_unit": s.x_unit, "extent": fr["extent"],
                        "window": fr["window"]}
@@ -413,7 +418,7 @@ class PlotsView:
             return
         ref = self.state.reference.as_mapping() if self.state.reference is not None else None
         fr = frame(run.as_mapping(), self.state.x_unit, (xr.start, xr.end), ref, whole_record=True,
-                   clip=tuple(self.clip.value))
+                   clip=tuple(self.clip.value), margin=SEND_MARGIN)
         fr["window"] = (float(xr.start), float(xr.end))
         self._show(fr, set_window=False, overview=False)
         self.drawn["window"] = fr["window"]

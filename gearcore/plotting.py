@@ -298,7 +298,7 @@ def _sticky(new, old):
 
 
 def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW, y_hint=None,
-          whole_record=False, clip=(), y_window=True):
+          whole_record=False, clip=(), y_window=True, margin=None):
     """Everything the five panels show for one run in one window.
 
     Parameters
@@ -329,6 +329,11 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
     y_window : bool
         With `whole_record`: y ranges from the data in the window (True) or from
         the whole record sent (False: steadier axes while a slider is dragged).
+    margin : float, optional
+        With `whole_record`: send only the samples of the window widened by this many
+        window widths on each side (cut to the record), still every one of them; the
+        y ranges and the readouts are those of the whole record as before.  A pan of up
+        to `margin` windows needs no new data; beyond it the caller sends a new frame.
 
     The reference's A_d is drawn with the A of `run` (A_d = (A + Δa r1)/(M1 + M_h),
     shifted by (A_run - A_ref)/(M1 + M_h) of the reference), so both A_d curves
@@ -356,9 +361,11 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
     w0, w1 = float(window[0]), float(window[1])
     v0, v1 = _window_slice(x, w0, w1)  # the samples in view (the readouts)
     if whole_record and len(x) <= FULL_RESOLUTION_LIMIT:
-        i0, i1 = 0, len(x)
+        a0, a1 = 0, len(x)  # the record the y ranges are taken from
+        i0, i1 = (a0, a1) if margin is None else _window_slice(x, w0 - margin * (w1 - w0),
+                                                               w1 + margin * (w1 - w0))
     else:
-        i0, i1 = v0, v1
+        a0, a1 = i0, i1 = v0, v1
     n_win = i1 - i0
     full_res = n_win <= FULL_RESOLUTION_LIMIT
     xs = x[i0:i1]
@@ -380,9 +387,11 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
         rs = reference["signals"]
         rx = np.asarray(rs["t"], dtype=float) * x_scale(reference["meta"], x_unit)
         r0, r1 = _window_slice(rx, w0, w1)
-        ref_x = rx[r0:r1]
+        ra0, ra1 = r0, r1  # the reference's record the y ranges are taken from
         if whole_record and len(rx) <= FULL_RESOLUTION_LIMIT:
-            r0, r1 = 0, len(rx)
+            ra0, ra1 = 0, len(rx)
+            r0, r1 = (0, len(rx)) if margin is None else _window_slice(
+                rx, w0 - margin * (w1 - w0), w1 + margin * (w1 - w0))
         ref_x = rx[r0:r1]
         rys = {name: np.asarray(rs[name][r0:r1], dtype=float) for name, *_ in PANELS}
         # the same A for both A_d curves: A_d of the reference with the run's A
@@ -416,6 +425,12 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
             y_ranges[name] = _sticky(_y_range(vy, _in_window(ry, ref_x if ry is not None else None, w0, w1)),
                                      (y_hint or {}).get(name))
             continue
+        # only part of a record sent (`margin`): its y range from all of it
+        if (a0, a1) != (i0, i1):
+            y = np.asarray(sig[name][a0:a1], dtype=float)
+        if ry is not None and (ra0, ra1) != (r0, r1):
+            ry = (np.asarray(rs[name][ra0:ra1], dtype=float) if name != "Ad" else
+                  reference_signal(reference, "Ad", meta.get("A"))[ra0:ra1])
         y_ranges[name] = _sticky(_y_range(y, ry), (y_hint or {}).get(name))
 
     # tooth-pair boundaries inside the window

@@ -77,7 +77,7 @@ def test_compare_overlays_two_normalised_signals_with_their_pearson_r(open_page)
 def test_difference_view_is_current_minus_pinned(open_page):
     pg = open_page()
     pg.page.locator(".gc-pin button").first.click()
-    pg.wait("gc.src('refs').data.x.length === 7680")
+    pg.wait("gc.src('refs').data.x.length > 0 && gc.src('refs').data.x.length === gc.src('lines').data.x.length")
     before = pg.fingerprint("Da")
     pg.page.locator(".gc-fault-kind select").select_option(label="broken")
     pg.wait_changed(before, "Da")
@@ -102,7 +102,7 @@ def test_difference_view_is_current_minus_pinned(open_page):
 def test_pinned_reference_is_drawn_on_top_in_another_colour_and_with_the_same_A(open_page):
     pg = open_page()
     pg.page.locator(".gc-pin button").first.click()
-    pg.wait("gc.src('refs').data.x.length === 7680")
+    pg.wait("gc.src('refs').data.x.length > 0 && gc.src('refs').data.x.length === gc.src('lines').data.x.length")
     before = pg.fingerprint("Ad")
     pg.page.locator(".gc-fault-kind select").select_option(label="cracked (reduced stiffness)")
     pg.wait_changed(before, "Ad")

@@ -8,6 +8,7 @@ import os
 import signal
 import struct
 
+import numpy as np
 import pytest
 
 pytestmark = pytest.mark.browser
@@ -56,7 +57,14 @@ def choose_fault(pg, label):
 def test_page_loads_with_five_plots_and_no_console_errors(open_page):
     pg = open_page()
     names = pg.js("['Kd','Da','Dv','Kd1','Ad'].map(n => gc.src('lines').data[n].length)")
-    assert all(n == 7680 for n in names)  # the steady view at full resolution
+    # the steady view at full resolution: every sample of the window shown (and of a
+    # margin around it), at the record's sample interval T/128 (samples_per_mesh)
+    assert len(set(names)) == 1
+    x, w = pg.js("[Array.from(gc.src('lines').data.x), [gc.doc().get_model_by_name('x_range').start,"
+                 " gc.doc().get_model_by_name('x_range').end]]")
+    dx = np.diff(x)
+    assert x[0] <= w[0] and x[-1] >= w[1] and names[0] == len(x) >= 3 * 128
+    assert np.ptp(dx) < 1e-6 * dx[0]
     assert pg.page.locator("canvas").count() >= 5
     assert all(pg.js(f"!!gc.doc().get_model_by_name('fig-{n}')") for n in ("Kd", "Da", "Dv", "Kd1", "Ad"))
     status = pg.wait_text("gc-status", "under resonance", timeout=10_000)
@@ -217,10 +225,10 @@ def test_pin_as_reference_overlays_the_run_in_grey_until_cleared(open_page):
     pg = open_page()
     assert pg.js("gc.src('refs').data.x.length") == 0
     pg.page.locator(".gc-pin button").first.click()
-    pg.wait("gc.src('refs').data.x.length === 7680")
+    pg.wait("gc.src('refs').data.x.length > 0 && gc.src('refs').data.x.length === gc.src('lines').data.x.length")
     drag_C_s_and_wait_for_Da(pg, 0.0)
     # the grey curve is still the pinned run, the blue one the new run
-    assert pg.js("gc.src('refs').data.Kd.length") == 7680
+    assert pg.js("gc.src('refs').data.Kd.length") == pg.js("gc.src('lines').data.Kd.length") > 0
     assert pg.js("(() => { const a = gc.src('refs').data.Da, b = gc.src('lines').data.Da;"
                  "let d = 0; for (let i = 0; i < a.length; i++) d += Math.abs(a[i] - b[i]); return d })()") > 0
     pg.page.locator(".gc-unpin button").first.click()

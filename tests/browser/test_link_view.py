@@ -30,7 +30,7 @@ XR = "gc.doc().get_model_by_name('x_range')"
 def test_a_link_restores_window_reference_tab_and_the_same_pearson_r(open_page, browser, server):
     pg = open_page()
     pg.page.locator(".gc-pin button").first.click()
-    pg.wait("gc.src('refs').data.x.length === 7680")
+    pg.wait("gc.src('refs').data.x.length > 0 && gc.src('refs').data.x.length === gc.src('lines').data.x.length")
     ref_print = pg.js("gc.src('refs').data.Kd.reduce((s, v, i) => s + v * (1 + i % 7), 0)")
     before = pg.fingerprint("Kd")
     pg.page.locator(".gc-fault-kind select").select_option(label="broken")
@@ -65,7 +65,8 @@ def _same_view(other, r_text, ref_print):
     assert other.js("gc.model('gc-main-tabs').active") == 1
     # the reference is the pinned run (solved again from its parameters), the clip is kept
     other.page.get_by_text("Force and acceleration", exact=True).first.click()
-    other.wait("gc.src('refs') && gc.src('refs').data.x.length === 7680", timeout=30_000)
+    other.wait("gc.src('refs') && gc.src('refs').data.x.length > 0 && gc.src('refs').data.x.length === gc.src('lines').data.x.length",
+               timeout=30_000)
     assert other.js("gc.src('refs').data.Kd.reduce((s, v, i) => s + v * (1 + i % 7), 0)") == \
         pytest.approx(ref_print, rel=1e-12)
     assert "1st" in other.js("gc.doc().get_model_by_name('fig-Kd1').left[0].axis_label")
