@@ -5,8 +5,11 @@ imports only gearcore, numpy and (for the sweep tables) pyarrow: a worker that
 ran every kind of job has not imported panel or bokeh
 (tests/test_jobs.py checks its ``sys.modules``).
 
-- `solve`: one run of the dashboard; returns the `gearcore.Result` itself (a
-  Result pickles as it is), or a `Failure`.
+- `solve`: one run of the dashboard; returns the `gearcore.Result` itself, or a
+  `Failure`.  A large Result (a full run: some 20 MB) crosses to the server through
+  a file of the pool's folder, not the executor's pipe (`Spilled`): one write and one
+  read instead of hundreds of 64 kB hand-overs between two processes, each of which
+  waits for a core on a loaded machine.
 - `run_job`: any other function (a tab's diagnosis or sweep) under a time limit
   and a cancellation mark; returns its value, or a `Failure`.
 - `resonance_job`, `fig5_job`, `likeness_job`: the Sweep tab's named sweeps.
@@ -24,6 +27,7 @@ from __future__ import annotations
 
 import os
 import signal
+import tempfile
 import time
 from dataclasses import dataclass
 
@@ -34,10 +38,13 @@ from gearcore.paper import coupling_damping_likeness
 from gearcore.sweep import RESONANCE_BASE, fig5_curves, resonance_curve
 
 __all__ = ["Failure", "solve", "run_job", "resonance_job", "fig5_job", "likeness_job",
-           "JOB_CHECK_SECONDS"]
+           "JOB_CHECK_SECONDS", "Spilled", "SPILL_BYTES"]
 
 #: Interval of the alarm that checks a job's cancellation mark and time limit. [s]
 JOB_CHECK_SECONDS = 0.1
+#: A Result whose arrays hold more bytes than this goes to the server through a file. [B]
+SPILL_BYTES = 2 * 2**20
+_SPILL_DIR = None  # the pool's folder for them (set in the worker by init_worker)
 
 _CANCEL = None
 _PROGRESS = None
@@ -71,14 +78,18 @@ class Failure:
 CANCELLED = Failure("cancelled")
 
 
-def init_worker(cancel, progress, started, worker_pid, barrier, jobs=None):
+def init_worker(cancel, progress, started, worker_pid, barrier, jobs=None, spill_dir=None):
     """Worker initializer: keep the shared arrays, load the compiled kernel, wait for the others.
+
+    `spill_dir`: the pool's folder through which large Results go (`Spilled`).
 
     The barrier holds every worker until all have loaded the kernel, so the
     warm-up tasks land one per worker and `SolverPool.wait_ready` means ready.
     """
     global _CANCEL, _PROGRESS, _STARTED, _WORKER_PID, _JOB_CANCEL, _JOB_STARTED, _JOB_PID
+    global _SPILL_DIR
     _CANCEL, _PROGRESS, _STARTED, _WORKER_PID = cancel, progress, started, worker_pid
+    _SPILL_DIR = spill_dir
     if jobs is not None:
         _JOB_CANCEL, _JOB_STARTED, _JOB_PID = jobs
     gearcore.simulate(scenario="steady", settle_mesh=0, show_mesh=2)
@@ -104,6 +115,72 @@ def _error(exc, what):
     return Failure("error", "internal", f"{type(exc).__name__}: {exc}")
 
 
+def _unspill(path, specs, cls, rest):
+    """The Result a `Spilled` wrote (its arrays read back bit for bit); removes the file."""
+    signals = {}
+    try:
+        with open(path, "rb") as f:
+            for name, dtype, shape in specs:
+                a = np.empty(shape, dtype=np.dtype(dtype))
+                if f.readinto(memoryview(a).cast("B")) != a.nbytes:
+                    raise OSError(f"{path}: the answer's file ends early")
+                signals[name] = a
+    finally:
+        try:
+            os.unlink(path)
+        except OSError:
+            pass
+    result = cls.__new__(cls)
+    result.__dict__.update(rest)
+    result.__dict__["_signals"] = signals
+    return result
+
+
+def _same(obj):
+    return obj
+
+
+class Spilled:
+    """A `gearcore.Result` that pickles its arrays into a file of `folder`.
+
+    Unpickled (in the server's executor thread, off its event loop) it is the Result
+    again, with the same arrays bit for bit, and the file is gone.  Should the file not
+    be written (a full disk), the Result travels through the pipe as before.
+    """
+
+    def __init__(self, result, folder):
+        self.result, self.folder = result, folder
+
+    def __reduce__(self):
+        r = self.result
+        path = None
+        try:
+            fd, path = tempfile.mkstemp(prefix="answer-", suffix=".bin", dir=self.folder)
+            specs = []
+            with os.fdopen(fd, "wb") as f:
+                for name, a in r.__dict__["_signals"].items():
+                    a = np.ascontiguousarray(a)
+                    f.write(memoryview(a).cast("B"))
+                    specs.append((name, a.dtype.str, a.shape))
+        except OSError:
+            if path is not None:
+                try:
+                    os.unlink(path)
+                except OSError:
+                    pass
+            return (_same, (r,))
+        rest = {k: v for k, v in r.__dict__.items() if k != "_signals"}
+        return (_unspill, (path, specs, type(r), rest))
+
+
+def _answer(result):
+    """`result` as it leaves the worker: `Spilled` if large and the pool gave a folder."""
+    if _SPILL_DIR is None:
+        return result
+    size = sum(np.asarray(a).nbytes for a in result.__dict__.get("_signals", {}).values())
+    return Spilled(result, _SPILL_DIR) if size > SPILL_BYTES else result
+
+
 def solve(slot, generation, params, scenario, max_seconds):
     """Run one simulation in a worker: the `gearcore.Result`, or a `Failure`."""
     if slot >= 0 and _STARTED is not None:
@@ -117,7 +194,8 @@ def solve(slot, generation, params, scenario, max_seconds):
         return _CANCEL[slot] < generation
 
     try:
-        return gearcore.simulate(params, scenario, max_seconds=max_seconds, progress=progress)
+        return _answer(gearcore.simulate(params, scenario, max_seconds=max_seconds,
+                                         progress=progress))
     except gearcore.SimulationCancelled:
         return CANCELLED
     except Exception as exc:  # noqa: BLE001 - reported to the user, the worker stays up

@@ -18,7 +18,10 @@ tell its user (`app.runner`).
 from __future__ import annotations
 
 import multiprocessing
+import os
+import shutil
 import signal
+import tempfile
 import threading
 import weakref
 from concurrent.futures import ProcessPoolExecutor
@@ -72,6 +75,8 @@ class SolverPool:
         self.restarts = 0
         self.closed = False  # shut down (start() opens it again)
         self.submits = 0  # solves sent to the workers (cache hits are not)
+        # large answers come through files here (app.jobs.Spilled); removed at shutdown
+        self.spill_dir = tempfile.mkdtemp(prefix="gearcore-answers-")
 
     # -- life cycle --------------------------------------------------------
     def start(self):
@@ -83,12 +88,14 @@ class SolverPool:
         return self
 
     def _build(self):
+        os.makedirs(self.spill_dir, exist_ok=True)  # again after a shutdown
         barrier = self.ctx.Barrier(self.workers)
         ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=self.ctx,
                                  initializer=jobs.init_worker,
                                  initargs=(self.cancel, self.progress, self.started,
                                            self.worker_pid, barrier,
-                                           (self.job_cancel, self.job_started, self.job_pid)))
+                                           (self.job_cancel, self.job_started, self.job_pid),
+                                           self.spill_dir))
         self._warm_futures = [ex.submit(jobs.warm) for _ in range(self.workers)]
         self._executor = ex
 
@@ -200,6 +207,8 @@ class SolverPool:
                 ex.shutdown(wait=False, cancel_futures=True)
             except Exception:  # noqa: BLE001 - a broken executor may complain
                 pass
+        # answers still on their way there are dropped (their worker falls back to the pipe)
+        shutil.rmtree(self.spill_dir, ignore_errors=True)
 
     # -- slots and jobs ------------------------------------------------------
     def acquire_slot(self):
