@@ -37,9 +37,11 @@ every change, on every server, is timed with its solve.
 
 Usage: ``python benchmarks/ui_latency.py [--changes 30] [--json out.json]
 [--baseline-app /path/to/other/checkout/app] [--rounds 3] [--solves 30]``.
-Prints medians and 95th percentiles; targets: steady p50 <= 100 ms and
-p95 <= 250 ms, full p50 <= 400 ms, steady p50 at most 40 ms above the bare
-baseline, >= 10 plot updates per second while dragging.
+Prints medians and 95th percentiles and the machine's load average before and after;
+targets: steady p50 <= 100 ms and p95 <= 250 ms, full p50 <= 400 ms, steady p50 at most
+40 ms above the bare baseline, >= 10 plot updates per second while dragging; and those
+of issue 18 (a drag as an animation): steady painted p50 <= 40 ms and p95 <= 60 ms, full
+run painted p50 <= 150 ms, >= 30 plot updates per second while dragging.
 """
 
 import argparse
@@ -401,6 +403,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     from playwright.sync_api import sync_playwright
 
+    load_before = os.getloadavg()
     tmp = Path(tempfile.mkdtemp(prefix="gearcore_bench_"))
     bare = tmp / "bare.py"
     bare.write_text(BARE_APP)
@@ -519,7 +522,12 @@ def main(argv=None):
         "full p50 <= 400 ms": f["p50_ms"] <= 400,
         "steady p50 - bare p50 <= 40 ms": over <= 40,
         ">= 10 updates/s while dragging": d["updates_per_s"] >= 10,
+        "steady painted p50 <= 40 ms": s["painted_p50_ms"] <= 40,
+        "steady painted p95 <= 60 ms": s["painted_p95_ms"] <= 60,
+        "full painted p50 <= 150 ms": f["painted_p50_ms"] <= 150,
+        ">= 30 updates/s while dragging": d["updates_per_s"] >= 30,
     }
+    results["load_average"] = {"before": list(load_before), "after": list(os.getloadavg())}
     results["steady_minus_bare_p50_ms"] = over
     results["checks"] = checks
     print(f"slider change -> all five plots hold the new data (the targets), and -> the next "
@@ -533,12 +541,12 @@ def main(argv=None):
               f"p50 {r['painted_p50_ms']:7.1f} ms  p95 {r['painted_p95_ms']:7.1f} ms")
     print("  where a change's time goes (medians): server = until the patch with the data has "
           "arrived (request, solve, frame, patch); page = from there to the next frame painted")
-    for name in ("steady", "baseline_steady", "compare"):
+    for name in ("steady", "baseline_steady", "compare", "full"):
         if name not in results:
             continue
         bd = results[name]["breakdown"]
         sv = results.get("solver_ms", {}).get("baseline" if name == "baseline_steady" else "this", {})
-        solve = sv.get("own_values")
+        solve = sv.get("own_values") if name != "full" else None
         extra = (f", of which the solve {solve:.1f} ms (timed apart)"
                  if solve is not None else "")
         print(f"  {name:15s} server {bd['server_ms']:6.1f} ms{extra}; page {bd['last_to_held_ms']:5.1f} ms "
@@ -579,6 +587,10 @@ def main(argv=None):
               f"data held p50 {bs['p50_ms']:.1f} ms, drag {bd['updates_per_s']:.1f} updates/s; "
               f"this code's steady painted p50 / the baseline's = "
               f"{results['steady_vs_baseline_painted_p50_ratio']:.2f}")
+    la = results["load_average"]
+    print(f"  load average (1, 5, 15 min) before {la['before'][0]:.2f} {la['before'][1]:.2f} "
+          f"{la['before'][2]:.2f}, after {la['after'][0]:.2f} {la['after'][1]:.2f} {la['after'][2]:.2f} "
+          f"({os.cpu_count()} cores)")
     for k, ok in checks.items():
         print(f"  [{'ok' if ok else 'MISSED'}] {k}")
     if args.json:
