@@ -9,7 +9,10 @@ jobs (`run_job`) take the same road: the cost check, the result cache, the
 queue's busy count, a time limit and cancellation.
 
 The answer of a solve travels as the `gearcore.Result` the worker returned (or
-the cache kept): ``on_result(generation, scenario, result)``.
+the cache kept): ``on_result(generation, scenario, result)``.  The pending request
+is sent to the workers before the answer is handed on, so that the next solve runs
+while this answer is drawn, sent and painted (a drag's solves follow each other
+without the worker waiting for the page).
 
 When the pool breaks (see `app.pool`), each session decides for itself:
 
@@ -209,8 +212,9 @@ class SessionRunner:
         self.loop.create_task(self._run(req))
 
     async def _run(self, req):
+        answer = None
         try:
-            await self._solve(req)
+            answer = await self._solve(req)
         except Exception as exc:  # noqa: BLE001 - never leave the session stuck
             self.on_error(req.generation, f"The solve failed: {type(exc).__name__}: {exc}")
         finally:
@@ -219,18 +223,22 @@ class SessionRunner:
             if self._closed and self._job_running == 0:
                 self._free_slot()  # kept until the solve in flight had ended
             elif nxt is not None:
-                self._launch(nxt)
+                self._launch(nxt)  # its solve is sent first: it runs while this one is drawn
+        if answer is not None:
+            if nxt is not None:
+                await asyncio.sleep(0)  # the next request's task reaches the pool first
+            self.on_result(req.generation, req.scenario, answer)
 
     def _superseded(self):
         return self._pending is not None or self._closed
 
     async def _solve(self, req):
+        """The answer (a Result) of `req`, or None once `on_error` has been told why not."""
         gen = req.generation
         key = _cache_key(self.cache, req.params, req.scenario)
         hit = None if key is None else self.cache.get(key)
         if hit is not None:
-            self.on_result(gen, req.scenario, hit)
-            return
+            return hit
         refusal = cost_message(req.params, req.scenario)
         if refusal:
             self.refused.append(gen)
@@ -241,8 +249,7 @@ class SessionRunner:
         except (ValueError, TypeError, KeyError):
             heavy = False  # the solve itself gives the parameter's message
         if not (heavy and hasattr(self.pool, "heavy_full")):
-            await self._send(req, key)
-            return
+            return await self._send(req, key)
         # a fair share: heavy solves (of all pages) leave one worker to everyone else's
         room = await _room(self.pool.heavy_full, self._superseded, self.busy_wait)
         if room != "ok":
@@ -250,7 +257,7 @@ class SessionRunner:
             return
         self.pool.heavy_started(+1)
         try:
-            await self._send(req, key)
+            return await self._send(req, key)
         finally:
             self.pool.heavy_started(-1)
 
@@ -297,7 +304,7 @@ class SessionRunner:
             return
         if key is not None:
             self.cache.put(key, out)
-        self.on_result(gen, req.scenario, out)
+        return out
 
     async def _attempt(self, req, limit):
         """Send `req` to the pool once and wait for it.
