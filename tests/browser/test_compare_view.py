@@ -116,9 +116,11 @@ def test_pinned_reference_is_drawn_on_top_in_another_colour_and_with_the_same_A(
     A = gearcore.simulate(cracked).meta["A"]
     healthy = gearcore.simulate(gearcore.GearboxParams()).meta["A"]
     assert abs(A - healthy) > 1.0  # auto gives the runs different constants
-    truth = gearcore.simulate(gearcore.GearboxParams(A=A)).signals["Ad"]
+    truth_run = gearcore.simulate(gearcore.GearboxParams(A=A))
     drawn = np.array(pg.js("Array.from(gc.src('refs').data.Ad)"), dtype=float)
-    np.testing.assert_allclose(drawn, truth, rtol=2e-5, atol=1e-6)
+    # the samples sent (the window and a margin): from the record's sample at refs.x[0]
+    k = int(np.searchsorted(truth_run.signals["t"] * 1e3, pg.js("gc.src('refs').data.x[0]") - 1e-9))
+    np.testing.assert_allclose(drawn, truth_run.signals["Ad"][k:k + len(drawn)], rtol=2e-5, atol=1e-6)
     # and the A in use is on the page, with the pinned run's own
     readout = pg.wait_text("gc-readout", "A = ")
     assert f"A = {A:.4g} N m (auto)" in readout and f"{healthy:.4g} N m" in readout
