@@ -29,6 +29,7 @@ import panel as pn
 from panel.io.document import hold
 from panel.io.state import set_curdoc
 
+from . import panel_fix
 from .text import safe_location
 from .views import FULL_MESSAGE, Dashboard, page_scripts, server_full
 
@@ -37,6 +38,9 @@ __all__ = ["build_page", "TITLE"]
 #: Each dashboard built, at DEBUG: shown with GEARCORE_LOG_SOLVES=1 (app_hooks.py)
 log = logging.getLogger("gearcore.app")
 TITLE = "gearcore: inter-teeth force and acceleration, live"
+
+# no change to a page left in Panel's write queue (the address of a drag's last value)
+panel_fix.install()
 
 
 def _template(sidebar, main):

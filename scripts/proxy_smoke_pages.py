@@ -111,7 +111,6 @@ class Student:
         self.errors = []  # console errors since the page was last (re)loaded
         self.failed = []  # requests that failed, with their address
         self.address_problem = None  # set if a slider change did not reach the address
-        self.mismatch = False  # the address ever disagreed with the slider
         self.sockets = []  # [url, opened at, closed at or None]
 
     async def open(self, browser, gate):
@@ -214,13 +213,12 @@ async def main(args):
     report = {"students": args.students}
     failures = []
 
-    def warn(s):
-        # the slider's text and the address disagreeing is the dashboard's matter (its
-        # own browser tests), not the proxy's: reported, not failed
+    def check_address(s):
+        # the slider's text, the address and the plots hold one value once the page is
+        # quiet (the dashboard's own browser tests check it too): a page that keeps
+        # another C_s in its address would reload onto other parameters
         if s.address_problem:
-            s.mismatch = True
-            say(f"warning: student {s.i}: {s.address_problem}")
-            report.setdefault("warnings", []).append(f"student {s.i}: {s.address_problem}")
+            check(False, f"student {s.i}: {s.address_problem}")
             s.address_problem = None
 
     def check(ok, what):
@@ -274,7 +272,7 @@ async def main(args):
             say(f"a C_s change on every page answered: median {sorted(waits)[len(waits) // 2]:.2f} s, "
                 f"slowest {max(waits):.2f} s")
             for s in students:
-                warn(s)
+                check_address(s)
                 s.before = await s.view()
                 check(f"e1_um={s.e1:g}" in s.before["search"], f"student {s.i}: address {s.before['search']}")
                 await s.js(f"window.gcp_mark = {s.i}")  # gone if the page reloads
@@ -326,12 +324,6 @@ async def main(args):
                     say(f"student {s.i}: the address after the reload differs in " + ", ".join(
                         f"{k}: {q0.get(k)} -> {q1.get(k)}"
                         for k in sorted(q0.keys() | q1.keys()) if q0.get(k) != q1.get(k)))
-                if s.mismatch and not args.strict_address:
-                    # the address did not hold the C_s drawn (a dashboard defect, reported
-                    # above): the reload brings the address's C_s, so the plots differ
-                    say(f"warning: student {s.i}: reload compared by websocket and cookie only")
-                    check(where == survivor and len(s.open_sockets()) == 1, f"student {s.i}: reload")
-                    continue
                 c_addr = float(q0["C_s"][0]) if q0.get("C_s") else C_S_DEFAULT
                 check(float(after["C_s"].replace(",", "")) == c_addr,
                       f"student {s.i}: C_s {after['C_s']} after the reload, {c_addr:g} in the address")
@@ -368,7 +360,7 @@ async def main(args):
             for s in others:
                 check(all(x[2] is None for x in s.sockets), f"student {s.i}: a websocket closed")
                 check(await s.container() == survivor, f"student {s.i} moved")
-                warn(s)
+                check_address(s)
             for s in students:
                 check(not s.errors, f"student {s.i}: console errors {s.errors[:3]}, "
                                     f"failed requests {s.failed[:3]}")
@@ -387,8 +379,6 @@ if __name__ == "__main__":
     ap.add_argument("--socket", required=True, help="HAProxy's stats socket")
     ap.add_argument("--out", required=True)
     ap.add_argument("--students", type=int, default=20)
-    ap.add_argument("--strict-address", action="store_true",
-                    help="fail when a slider change leaves another C_s in the address")
     ap.add_argument("--at-once", type=int, default=4,
                     help="pages opened (and reloaded) at the same time")
     sys.exit(asyncio.run(main(ap.parse_args())))

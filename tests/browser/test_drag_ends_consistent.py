@@ -3,7 +3,9 @@
 Pages on a slow machine (Chromium's CPU slowed), dragged fast and let go while the
 answers of the drag are still coming: once the page is quiet, the C_s the slider shows,
 the value of the slider's model, the C_s in the address and the run drawn are the same
-(the run drawn: a page opened at the address draws the same numbers).  And a link's zoom
+(the run drawn: a page opened at the address draws the same numbers).  Under load the
+last change of a drag used to stay in Panel's write queue (app.panel_fix): the address
+then kept a value from the drag's way.  And a link's zoom
 window that starts at the record's first sample is kept as the link has it.
 """
 
@@ -62,9 +64,6 @@ def _quiet(pg, timeout_ms=90_000):
         waited += 250
 
 
-@pytest.mark.xfail(strict=False, reason="issue 11 defect 3, open: about one run in three under "
-                   "heavy load ends with the address on a C_s of the drag's way (slider 3, "
-                   "address 15); the cause is not found yet")
 @pytest.mark.parametrize("targets", [((0.82, 0.31, 0.64, 0.12), (0.2, 0.7, 0.45, 0.93))])
 def test_fast_drags_on_slow_pages_end_with_one_value(browser, server, open_page, targets):
     contexts = [browser.new_context(viewport={"width": 1500, "height": 1000}) for _ in targets]
