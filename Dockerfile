@@ -11,7 +11,7 @@ FROM ${BASE_IMAGE}
 # 1 = install wheels from wheels/ only (no package index); 0 = wheels/ first, then the index.
 ARG OFFLINE=0
 # 1 = Chromium and chromedriver for the PNG export, which renders on the server
-# (gearcore.plotting.render_png: bokeh's export_png through selenium); 0 = leave them out
+# (gearcore.plotting.export.render_png: bokeh's export_png through selenium); 0 = leave them out
 # (a smaller image; the export button then says what is missing).
 ARG PNG_EXPORT=1
 

@@ -13,7 +13,7 @@ from a `Result`:
   revolutions with both shafts' rahmonics, and a lifter's effect on the spectrum.
 - `RunupView`: the spectrogram of the full run, the order map and the Campbell
   diagram of its run-up, and the crossings as a table.  Its data comes from
-  `gearcore.analysis.runup_job` (a worker process in the dashboard).
+  `gearcore.diagnostics.analysis.runup_job` (a worker process in the dashboard).
 
 Figures are built once; updates replace ColumnDataSource data.
 """
@@ -30,10 +30,10 @@ from bokeh.models import (ColorBar, ColumnDataSource, DataTable, FixedTicker, Ho
 from bokeh.palettes import Viridis256
 from bokeh.plotting import figure
 
-from gearcore.cepstrum import lifter_spectrum
-from gearcore.envelope import envelope_spectrum
-from gearcore.spectra import (SHAFT_CODE, amplitude_spectrum, line_amplitudes, mesh_lines,
-                              order_spectrum, sideband_cursors, strongest)
+from gearcore.diagnostics.cepstrum import lifter_spectrum
+from gearcore.diagnostics.envelope import envelope_spectrum
+from gearcore.diagnostics.spectra import (SHAFT_CODE, amplitude_spectrum, line_amplitudes, mesh_lines,
+                                          order_spectrum, sideband_cursors, strongest)
 
 __all__ = ["SpectrumView", "EnvelopeCepstrumView", "RunupView", "to_db"]
 
@@ -250,10 +250,10 @@ class EnvelopeCepstrumView(pn.viewable.Viewer):
     def show(self, *, x, fs, shaft_hz, f_n, kurtogram=None, cepstrum=None):
         """Draw for the housing signal `x` (sampled at `fs` [Hz]), each shaft's speed
         `shaft_hz` [Hz] and the mesh-mode frequency `f_n` [Hz] (the lifter's plot reaches
-        1.3 f_n); `kurtogram` (a `gearcore.envelope.Kurtogram`) and `cepstrum`
-        (``gearcore.analysis.cepstrum_view``) if computed elsewhere."""
-        from gearcore.analysis import cepstrum_view
-        from gearcore.envelope import fast_kurtogram
+        1.3 f_n); `kurtogram` (a `gearcore.diagnostics.envelope.Kurtogram`) and `cepstrum`
+        (``gearcore.diagnostics.analysis.cepstrum_view``) if computed elsewhere."""
+        from gearcore.diagnostics.analysis import cepstrum_view
+        from gearcore.diagnostics.envelope import fast_kurtogram
 
         x = np.asarray(x, dtype=float)
         self._sig = dict(x=x, fs=float(fs), shaft_hz=dict(shaft_hz), f_n=float(f_n),
@@ -418,7 +418,7 @@ class RunupView(pn.viewable.Viewer):
         self._build()
 
     def show(self, d):
-        """Draw a `gearcore.analysis.runup_job` answer."""
+        """Draw a `gearcore.diagnostics.analysis.runup_job` answer."""
         self.data = d
         t, f, S = d["t"], d["f"], d["spectrogram"]
         dt = float(t[1] - t[0]) if t.size > 1 else 1.0

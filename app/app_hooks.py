@@ -14,7 +14,7 @@ from bokeh.settings import settings as bokeh_settings
 import app.views  # noqa: F401  (panel, bokeh, scipy.signal of the Diagnostics tab, ...)
 from app.pool import get_pool, shutdown_pool
 from app.settings import SettingError, settings
-from gearcore.plotting import frame
+from gearcore.plotting.frames import frame
 
 
 def on_server_loaded(server_context):

@@ -1,5 +1,5 @@
 """The compare tab of a page: two chosen signals as z-scores on one plot, with their
-Pearson r, and the difference current minus pinned (`gearcore.plotting.compare_frame`).
+Pearson r, and the difference current minus pinned (`gearcore.plotting.frames.compare_frame`).
 
 It shares the five panels' window (`app.plots_view.PlotsView`), and is built when first
 opened (most pages never open it).
@@ -11,7 +11,8 @@ from functools import partial
 
 import panel as pn
 
-from gearcore.plotting import COMPARE_NORMALISATION, PANELS, CompareSet, compare_frame
+from gearcore.plotting.frames import COMPARE_NORMALISATION, PANELS, compare_frame
+from gearcore.plotting.panels import CompareSet
 
 from .diagnostics_view import held
 from .plots_view import READOUT_CSS, READOUT_HEIGHT, fixed_height, pearson_text

@@ -19,8 +19,8 @@ import param
 
 import gearcore
 from gearcore import GearboxParams
-from gearcore.motor import rated_speed_keeping_slip
-from gearcore.params import FAULT_RANGES, parse_A
+from gearcore.model.motor import rated_speed_keeping_slip
+from gearcore.model.params import FAULT_RANGES, parse_A
 
 __all__ = ["Controls", "GROUPS", "OTHER", "FAULT_KINDS", "LogSlider", "param_widget",
            "label_of", "with_tip", "TitledFloatSlider", "TitledIntSlider"]

@@ -10,8 +10,8 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from gearcore import GearboxParams
-from gearcore.scenarios import sample_times
-from gearcore.simulate import derived, max_step
+from gearcore.model.scenarios import sample_times
+from gearcore.model.simulate import derived, max_step
 
 __all__ = ["STEP_BUDGET", "JOB_STEP_BUDGET", "HEAVY_STEPS", "F_ACCURACY_HZ", "estimate_steps",
            "cost_message"]

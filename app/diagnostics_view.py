@@ -9,13 +9,13 @@ shows, for the revolutions and noise chosen with its own controls:
 - the residual and difference signals;
 - a table of the condition indicators against a healthy baseline (the same
   gearbox without its faults, same seed), with their warning and alarm limits
-  (`gearcore.indicators.LIMITS`), each value coloured by its state;
+  (`gearcore.diagnostics.indicators.LIMITS`), each value coloured by its state;
 - the analyst's views (app/analysis_view.py): the whole-band spectrum with
   sideband cursors, the envelope and the cepstrum, and the full run's run-up
   (computed when its tab is first shown).
 
 Figures are built once; every update replaces ColumnDataSource data inside
-`held`.  The work is `gearcore.indicators.diagnose` (a steady run long
+`held`.  The work is `gearcore.diagnostics.indicators.diagnose` (a steady run long
 enough for the revolutions chosen, and one for the baseline).  In the dashboard
 it runs in the solver's worker processes (``compute``), so the server stays
 responsive for every session; an answer older than the newest request is dropped.
@@ -33,8 +33,8 @@ from bokeh.models import ColumnDataSource, CustomJS, DataTable, NumberFormatter,
 from bokeh.plotting import figure
 
 import gearcore
-from gearcore.analysis import diagnose_job, diagnose_views_job, runup_job
-from gearcore.indicators import INDICATORS
+from gearcore.diagnostics.analysis import diagnose_job, diagnose_views_job, runup_job
+from gearcore.diagnostics.indicators import INDICATORS
 
 from .analysis_view import EnvelopeCepstrumView, RunupView, SpectrumView, controls
 

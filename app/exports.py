@@ -18,8 +18,9 @@ import numpy as np
 import panel as pn
 
 import gearcore
-from gearcore.params import MAX_PARAMS_FILE_BYTES
-from gearcore.plotting import render_png, x_scale
+from gearcore.model.params import MAX_PARAMS_FILE_BYTES
+from gearcore.plotting.export import render_png
+from gearcore.plotting.frames import x_scale
 
 from .uploads import ChunkedUpload
 

@@ -30,8 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 
 import gearcore
-from gearcore.paper import coupling_damping_likeness
-from gearcore.sweep import RESONANCE_BASE, fig5_curves, resonance_curve
+from gearcore.studies.paper import coupling_damping_likeness
+from gearcore.studies.sweep import RESONANCE_BASE, fig5_curves, resonance_curve
 
 __all__ = ["Failure", "solve", "run_job", "resonance_job", "fig5_job", "likeness_job",
            "JOB_CHECK_SECONDS"]
@@ -197,8 +197,8 @@ def fig5_job(params):
 
 
 def likeness_job(params):
-    """r(K_d, Δa) and r(K_d, Δv) against C_s for `params` (a table; gearcore.paper)."""
-    import pyarrow as pa  # optional (the sweep extra), as in gearcore.sweep
+    """r(K_d, Δa) and r(K_d, Δv) against C_s for `params` (a table; gearcore.studies.paper)."""
+    import pyarrow as pa  # optional (the sweep extra), as in gearcore.studies.sweep
 
     c = coupling_damping_likeness(gearcore.GearboxParams.from_dict(params))
     n = len(c["C_s"])

@@ -9,8 +9,8 @@ from bokeh.layouts import row
 from bokeh.models import Range1d
 from bokeh.plotting import figure
 
-from gearcore import lessons as L
-from gearcore.plotting import LINE_COLOR, REF_COLOR
+from gearcore.studies import lessons as L
+from gearcore.plotting.frames import LINE_COLOR, REF_COLOR
 
 __all__ = ["LessonDrawing"]
 

@@ -13,7 +13,7 @@ import os
 
 import panel as pn
 
-from gearcore import lessons as L
+from gearcore.studies import lessons as L
 
 from .lesson_text import SMALL_CSS, esc
 from .text import plain_html
@@ -64,7 +64,7 @@ class LessonFiles:
 
     Parameters
     ----------
-    on_lessons : callable(gearcore.lessons.Lessons)
+    on_lessons : callable(gearcore.studies.lessons.Lessons)
         Takes the lessons of a file that loads.
     width : int
         Width of the card's text. [px]

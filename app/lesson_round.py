@@ -13,7 +13,7 @@ import math
 
 import panel as pn
 
-from gearcore import lessons as L
+from gearcore.studies import lessons as L
 
 from .lesson_text import SMALL_CSS, changes_text, esc, fmt_measure
 

@@ -10,9 +10,9 @@ import html
 import math
 
 import gearcore
-from gearcore import lessons as L
-from gearcore.paper import FIGURE_PRESETS
-from gearcore.plotting import PANELS
+from gearcore.studies import lessons as L
+from gearcore.model.figures import FIGURE_PRESETS
+from gearcore.plotting.frames import PANELS
 
 from .text import plain_html
 

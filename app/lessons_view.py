@@ -1,7 +1,7 @@
 """Lessons in the dashboard: guided steps that ask, from a lessons data file (docs/lessons.md).
 
-`LessonsView` walks through a `gearcore.lessons.Lessons` (by default the
-package's own, one per figure of the paper, gearcore/data/lessons.yaml; a
+`LessonsView` walks through a `gearcore.studies.lessons.Lessons` (by default the
+package's own, one per figure of the paper, gearcore/studies/data/lessons.yaml; a
 teacher's file given by the environment variable ``GEARCORE_LESSONS`` or
 uploaded on the page).  Loading a step
 
@@ -21,7 +21,7 @@ uploaded on the page).  Loading a step
 
 A lesson with a task asks a question; the student predicts, the change is made
 (by a button, or by the student), and the reveal reads the measured quantity
-from the run shown (`gearcore.lessons.measure`) and says whether the
+from the run shown (`gearcore.studies.lessons.measure`) and says whether the
 prediction held.  The lessons whose task was revealed are `done`; the page
 keeps them in its address (``done=fig9,fig13``) beside the step (``lesson=``).
 
@@ -69,7 +69,7 @@ class LessonsView(pn.viewable.Viewer):
     on_pin : callable, optional
         ``on_pin(params, scenario)`` to pin a lesson's second run (GearboxParams),
         ``on_pin(None, None)`` to unpin the one a lesson pinned.
-    lessons : gearcore.lessons.Lessons, optional
+    lessons : gearcore.studies.lessons.Lessons, optional
         The lessons (default: `configured_lessons`).
     width, height : int
         Size of the text box. [px]

@@ -15,7 +15,7 @@ import param
 
 import gearcore
 from gearcore import GearboxParams
-from gearcore.params import _short, parse_A
+from gearcore.model.params import _short, parse_A
 
 __all__ = ["Link", "read_link", "link_query", "params_query", "VIEW_KEYS", "REF_PREFIX",
            "SCENARIOS"]
@@ -87,7 +87,7 @@ def read_link(args, scenario="steady"):
             p = p.copy(**{key: value})
         except ValueError as exc:
             default = GearboxParams.param[key].default
-            # the link's text may be long: echo it cut short (as gearcore.params does)
+            # the link's text may be long: echo it cut short (as gearcore.model.params does)
             problems.append(f"{key}={_short(text)} from the link was not used ({exc}); "
                             f"{key} stays at {default!r}.")
     link.params, link.scenario, link.ref_args = p, scenario, ref_args

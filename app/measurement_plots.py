@@ -13,7 +13,7 @@ import numpy as np
 from bokeh.models import ColumnDataSource, DataTable, NumberFormatter, TableColumn
 from bokeh.plotting import figure
 
-from gearcore.fit import Comparison, FitError
+from gearcore.diagnostics.fit import Comparison, FitError
 
 from .diagnostics_view import held
 
@@ -23,7 +23,7 @@ __all__ = ["MeasurementPlots", "compared_averages"]
 def compared_averages(a, model):
     """The measured average and the model's through the path estimated from it, both
     band-limited to the orders compared: ``(measured, model_x)`` on the average's samples.
-    [m/s²]  Raises `gearcore.fit.FitError` when the two cannot be compared."""
+    [m/s²]  Raises `gearcore.diagnostics.fit.FitError` when the two cannot be compared."""
     M = a.x.size
     comp = Comparison.build(a, model)
     n = comp.n_max
@@ -88,7 +88,7 @@ class MeasurementPlots:
                 src.data = {k: [] for k in src.data}
 
     def show(self, out, model, say):
-        """Draw an analysed record (`gearcore.measurement.analyse_upload`'s dict) and the
+        """Draw an analysed record (`gearcore.diagnostics.measurement.analyse_upload`'s dict) and the
         model's spectrum (or None); ``say(text)`` tells why the model cannot be compared."""
         a = out["average"]
         lo, hi = float(np.min(out["raw_x"])), float(np.max(out["raw_x"]))
@@ -109,7 +109,7 @@ class MeasurementPlots:
             self.bar_src.data = {"tooth": np.arange(a.z1), "share": 100 * a.tooth_energy}
 
     def show_ranking(self, res):
-        """The fit's best candidates (a `gearcore.fit.FitResult`), twelve at most."""
+        """The fit's best candidates (a `gearcore.diagnostics.fit.FitResult`), twelve at most."""
         with held(self.doc):
             top = res.ranking[:12]
             self.rank_src.data = {"kind": [r["kind"] for r in top],

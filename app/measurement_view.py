@@ -1,17 +1,17 @@
 """The Measurement tab: a recorder's file, its synchronous average, and the fit.
 
 `MeasurementView` takes a file (chunked upload, up to `MAX_MEASUREMENT_BYTES`),
-reads and averages it in a worker process (`gearcore.measurement.analyse_bytes`)
+reads and averages it in a worker process (`gearcore.diagnostics.measurement.analyse_bytes`)
 and shows:
 
 - the raw housing acceleration with the tachometer's revolution marks;
 - the synchronous average beside the model's for the dashboard's current
   parameters, seen through the transfer path estimated from the measurement
-  (`gearcore.fit.Comparison`), both band-limited to the orders compared;
+  (`gearcore.diagnostics.fit.Comparison`), both band-limited to the orders compared;
 - the share of the difference signal's energy on each pinion tooth
   (MODEL.md's numbering: the tach edge marks tooth 0 entering mesh, or the
   tooth given as the offset);
-- the fit (`gearcore.fit.fit_record`) with a progress bar, its verdict and
+- the fit (`gearcore.diagnostics.fit.fit_record`) with a progress bar, its verdict and
   the ranking of the candidates.
 
 "Use the fitted gearbox" hands the current parameters with the fitted fault to
@@ -33,8 +33,8 @@ import math
 import panel as pn
 import param
 
-from gearcore.fit import DEFAULT_ALPHA, fault_list, fit_record, model_spectrum
-from gearcore.measurement import FORMATS, MeasurementError, analyse_upload
+from gearcore.diagnostics.fit import DEFAULT_ALPHA, fault_list, fit_record, model_spectrum
+from gearcore.diagnostics.measurement import FORMATS, MeasurementError, analyse_upload
 
 from .diagnostics_view import on_doc
 from .measurement_plots import MeasurementPlots

@@ -2,7 +2,7 @@
 
 `PlotsView` draws the session state's shown run (and the pinned reference) whenever
 the state's `run` changes: one batched update of the Bokeh sources
-(`gearcore.plotting.PanelSet`, figures built once); a zoom re-slices the
+(`gearcore.plotting.panels.PanelSet`, figures built once); a zoom re-slices the
 full-resolution arrays kept on the server; the Pearson readout, the overview strip
 and the status line follow a drag's pause (`app.session.Trailing`).  `StatusBar` is
 the busy line and the message box above the tabs.
@@ -16,7 +16,8 @@ from functools import partial
 import numpy as np
 import panel as pn
 
-from gearcore.plotting import PANELS, PanelSet, default_window, frame, x_scale
+from gearcore.plotting.frames import PANELS, default_window, frame, x_scale
+from gearcore.plotting.panels import PanelSet
 
 from .diagnostics_view import held
 from .session import Trailing
@@ -204,7 +205,7 @@ class PlotsView:
         self.unpin.on_click(lambda e: s.clear_pin())
         self.readout = pn.pane.HTML("", css_classes=["gc-readout"], sizing_mode="stretch_width",
                                     margin=(2, 5), stylesheets=[READOUT_CSS, fixed_height(READOUT_HEIGHT)])
-        # one-click windows (gearcore.plotting.WINDOWS)
+        # one-click windows (gearcore.plotting.frames.WINDOWS)
         self.win_buttons = {}
         for kind, label in (("3T", "3 T"), ("rev", "1 pinion rev."), ("all", "all")):
             # (no tooltip: it would open over the button beside it)

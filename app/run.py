@@ -82,7 +82,7 @@ class Run(gearcore.Result):
                 f"solved in {wall * 1e3:.0f} ms ({self.scenario}, {len(self._signals['t']):,} samples)")
 
     def as_mapping(self):
-        """The view `gearcore.plotting` reads (the same arrays, not a copy)."""
+        """The view `gearcore.plotting.frames.frame` reads (the same arrays, not a copy)."""
         return {"signals": self._signals, "meta": self.meta, "params": self._params_dict}
 
 

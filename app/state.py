@@ -37,8 +37,8 @@ import param
 
 import gearcore
 from gearcore import GearboxParams
-from gearcore.geometry import mesh_period
-from gearcore.params import MAX_PARAMS_FILE_BYTES
+from gearcore.model.geometry import mesh_period
+from gearcore.model.params import MAX_PARAMS_FILE_BYTES
 
 from .link import (REF_PREFIX, SCENARIOS, VIEW_KEYS, link_query, params_query,
                    read_link, read_reference)

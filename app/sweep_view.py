@@ -1,6 +1,6 @@
 """The Sweep tab: the curves of a sweep table.
 
-`SweepView` shows any sweep table (`gearcore.sweep.sweep`, a Parquet file
+`SweepView` shows any sweep table (`gearcore.studies.sweep.sweep`, a Parquet file
 written by ``gearcore sweep``) as curves: one column on x, one or more on y,
 one curve per value of a grouping column.  Two named sweeps run from the tab
 for the current gearbox (`show` takes a Result, the state's Run, parameters
@@ -12,7 +12,7 @@ or a dict):
   (0.5; e; 0) and (0.5; -e; 0);
 - **likeness against C_s**: |r(K_d, Δa)| and |r(K_d, Δv)| of steady runs for C_s
   from 0 to 1e5, on a log axis of its own, the least likeness marked beside its
-  estimate 2 pi f_n I_1p (`gearcore.render.coupling_damping_figure`).
+  estimate 2 pi f_n I_1p (`gearcore.studies.render.coupling_damping_figure`).
 
 Each is a few dozen steady runs; in the dashboard they run in a solver worker
 process (``compute``; the jobs live in `app.jobs`), elsewhere in this process.  The figure is built once;
@@ -31,8 +31,8 @@ from bokeh.palettes import Category10_10
 from bokeh.plotting import figure
 
 import gearcore
-from gearcore.render import coupling_damping_figure
-from gearcore.sweep import read_table
+from gearcore.studies.render import coupling_damping_figure
+from gearcore.studies.table import read_table
 
 from .diagnostics_view import held, on_doc, params_of
 from .jobs import fig5_job, likeness_job, resonance_job  # run in the workers: no panel there

@@ -3,7 +3,7 @@
     python -m benchmarks.fit [--repeats 3] [--workers 2] [--json]
 
 A measured-like record of the default gearbox with a cracked pinion tooth
-(factor 0.4) is written as a two-channel float32 WAV (`gearcore.measurement.
+(factor 0.4) is written as a two-channel float32 WAV (`gearcore.diagnostics.measurement.
 synthetic_record`: 1 % speed drift, two housing modes, 15 dB SNR), then the
 command ``python -m gearcore.cli fit --measurement rec.wav --params gb.json
 --json --workers N`` is run `--repeats` times as a user would run it: each
@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 from gearcore import GearboxParams, simulate
-from gearcore.measurement import synthetic_record, write_table
+from gearcore.diagnostics.measurement import synthetic_record, write_table
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -4,7 +4,7 @@
 
 Prints, in one run on this machine, for the default gearbox's full run
 (146,347 samples at 41.8 kHz, 3.5 s):
-- the median wall time of the views (`gearcore.analysis.runup_views` after the
+- the median wall time of the views (`gearcore.diagnostics.analysis.runup_views` after the
   shaft speed from the simulated shaft angle), the target being <= 1 s;
 - the parts: the spectrogram of the whole run (scipy.signal.ShortTimeFFT) and
   the order and speed maps of the run-up (period 1);
@@ -22,9 +22,9 @@ import numpy as np
 import scipy.signal
 
 import gearcore
-from gearcore.analysis import MAP_HOP, MAP_NPERSEG, RUNUP_HOP, RUNUP_NPERSEG, runup_views
-from gearcore.runup import order_map, speed_from_angle, speed_map, spectrogram
-from gearcore.signals import measure, shaft_angle
+from gearcore.diagnostics.analysis import MAP_HOP, MAP_NPERSEG, RUNUP_HOP, RUNUP_NPERSEG, runup_views
+from gearcore.diagnostics.runup import order_map, speed_from_angle, speed_map, spectrogram
+from gearcore.diagnostics.signals import measure, shaft_angle
 
 
 

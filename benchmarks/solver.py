@@ -32,7 +32,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import gearcore
-from gearcore.simulate import derived
+from gearcore.model.simulate import derived
 from tests.oracle import model as plain
 
 ROOT = Path(__file__).resolve().parents[1]

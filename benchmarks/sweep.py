@@ -7,7 +7,7 @@ start-up, imports and loading the compiled kernel are not counted):
 
 - local process pool (forkserver) with 1 and with 2 workers;
 - Dask LocalCluster (processes, one thread each, as ``sweep(dask="local")``
-  starts it: `gearcore.sweep.local_cluster`) with 1 and with 2 workers.
+  starts it: `gearcore.studies.sweep.local_cluster`) with 1 and with 2 workers.
 
 Each timed sweep runs `--runs` distinct steady points of the default gearbox
 (e1_um varied), twice: with the sweep's default metrics and indicators, and
@@ -33,7 +33,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 import gearcore
-from gearcore.sweep import _warm, default_start_method, local_cluster, sweep
+from gearcore.studies.sweep import _warm, default_start_method, local_cluster, sweep
 
 
 def _grid(n, offset):

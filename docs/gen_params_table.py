@@ -16,7 +16,7 @@ from pathlib import Path
 import param
 
 from gearcore import GearboxParams
-from gearcore.params import FAULT_KINDS, MAX_FAULTS
+from gearcore.model.params import FAULT_KINDS, MAX_FAULTS
 
 START = "<!-- params:start -->"
 END = "<!-- params:end -->"

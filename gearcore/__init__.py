@@ -9,10 +9,10 @@ local faults.  See docs/model.md for the model and the paper it follows.
 >>> r.Kd.max()  # doctest: +SKIP
 """
 
-from .params import GearboxParams, PRESETS, preset, presets
-from .modal import Modes, modes
-from .result import Result, SIGNALS, SIGNAL_UNITS
-from .simulate import SimulationCancelled, SimulationError, simulate
+from .model.modal import Modes, modes
+from .model.params import GearboxParams, PRESETS, preset, presets
+from .model.result import Result, SIGNALS, SIGNAL_UNITS
+from .model.simulate import SimulationCancelled, SimulationError, simulate
 
 __version__ = "0.1.0"
 

@@ -32,19 +32,19 @@ from pathlib import Path
 import numpy as np
 import param
 
-from . import fit as F
-from . import lessons
-from .analysis import cepstrum_view, envelope_view
-from .dataset import dataset, load_spec
-from .indicators import diagnose
-from .measurement import analyse, load_measurement
-from .modal import modes
-from .figures import FIGURE_PRESETS
-from .params import GearboxParams, PRESETS, _short, json_loads, parse_A, preset, presets
-from .result import _jsonable
-from .runup import campbell_crossings
-from .simulate import SimulationError, simulate
-from .sweep import MAX_REVOLUTIONS, MAX_SWEEP_RUNS, _warm, default_start_method, sweep
+from .diagnostics import fit as F
+from .diagnostics.analysis import cepstrum_view, envelope_view
+from .diagnostics.indicators import diagnose
+from .diagnostics.measurement import analyse, load_measurement
+from .diagnostics.runup import campbell_crossings
+from .model.figures import FIGURE_PRESETS
+from .model.modal import modes
+from .model.params import GearboxParams, PRESETS, _short, json_loads, parse_A, preset, presets
+from .model.result import _jsonable
+from .model.simulate import SimulationError, simulate
+from .studies import lessons
+from .studies.dataset import dataset, load_spec
+from .studies.sweep import MAX_REVOLUTIONS, MAX_SWEEP_RUNS, _warm, default_start_method, sweep
 
 EXIT_BAD_INPUT = 2
 EXIT_SOLVER = 3
@@ -126,7 +126,8 @@ def make_parser():
     mp.add_argument("--json", action="store_true", help="print JSON")
     pp = sub.add_parser("presets", help="list the named parameter sets")
     pp.add_argument("--json", action="store_true", help="print JSON")
-    # --- diagnose, sweep, dataset (gearcore.indicators, gearcore.sweep, gearcore.dataset) ---
+    # --- diagnose, sweep, dataset (gearcore.diagnostics.indicators, gearcore.studies.sweep,
+    # gearcore.studies.dataset) ---
     dp = sub.add_parser("diagnose", help="condition indicators of the synchronous average of "
                                          "the measured-like housing signal")
     _add_param_args(dp)
@@ -167,7 +168,7 @@ def make_parser():
     tp.add_argument("--no-resume", action="store_true", help="draw every example again")
     tp.add_argument("--quiet", action="store_true", help="no progress bar")
     # --- end diagnose, sweep, dataset ---
-    # --- render (the paper's figures as PNG; gearcore.render, gearcore.paper) ---
+    # --- render (the paper's figures as PNG; gearcore.studies.render, gearcore.studies.paper) ---
     rp = sub.add_parser("render", help="draw a figure preset's panels (the paper's figures) as PNG")
     rp.add_argument("--preset", metavar="NAME",
                     help="figure preset to draw (see 'gearcore presets'): fig2 ... fig17")
@@ -178,8 +179,8 @@ def make_parser():
     rp.add_argument("--width", type=int, default=1100, metavar="PX",
                     help="width of the image in pixels (default 1100)")
     # --- end render ---
-    _add_fit_parser(sub)  # fit (gearcore.measurement, gearcore.fit)
-    # --- lessons (gearcore.lessons) ---
+    _add_fit_parser(sub)  # fit (gearcore.diagnostics.measurement, gearcore.diagnostics.fit)
+    # --- lessons (gearcore.studies.lessons) ---
     lp = sub.add_parser("lessons", help="list the dashboard's lessons, or check a lessons file")
     lp.add_argument("--check", metavar="FILE", help="check a lessons file (YAML, docs/lessons.md): "
                                                     "each mistake with its line; exit 2 on any")
@@ -337,7 +338,7 @@ def _write_analysis(doc, out):
 
 
 def _cmd_campbell(args, out):
-    """gearcore campbell: mesh-harmonic crossings of the natural frequencies (gearcore.runup)."""
+    """gearcore campbell: mesh-harmonic crossings of the natural frequencies (gearcore.diagnostics.runup)."""
 
     if not 1 <= args.orders <= 1000:
         raise BadInput(f"--orders must be an integer 1 to 1000, not {args.orders}.")
@@ -367,7 +368,7 @@ def _grid_values(item):
         raise BadInput(f"--grid expects NAME=V1,V2,..., not {_short(item)}.")
     name, text = (part.strip() for part in item.split("=", 1))
     if name == "faults":
-        raise BadInput("--grid cannot vary 'faults' (its JSON holds commas); use gearcore.sweep "
+        raise BadInput("--grid cannot vary 'faults' (its JSON holds commas); use gearcore.studies.sweep "
                        "with points=[...] from Python.")
     if text.count(":") == 2:
         a, b, n = text.split(":")
@@ -486,7 +487,7 @@ def _cmd_dataset(args, out):
 # --- render ------------------------------------------------------------------
 
 def _cmd_render(args, out):
-    """gearcore render: a figure preset's panels as PNG (gearcore.render)."""
+    """gearcore render: a figure preset's panels as PNG (gearcore.studies.render)."""
 
     if args.all == (args.preset is not None):
         raise BadInput("render needs either --preset NAME (with --out FILE.png) or --all "
@@ -495,7 +496,7 @@ def _cmd_render(args, out):
         raise BadInput(f"--width must be 300 to 4000 pixels, not {args.width!r}.")
     if args.preset is not None:
         try:  # the figures beyond the paper's (render needs bokeh, an optional dependency)
-            from .render import EXTRA_FIGURES
+            from .studies.render import EXTRA_FIGURES
         except ImportError:
             EXTRA_FIGURES = {}
         if args.preset not in FIGURE_PRESETS and args.preset not in EXTRA_FIGURES:
@@ -509,7 +510,7 @@ def _cmd_render(args, out):
     elif args.out is not None:
         raise BadInput("--out goes with --preset; use --out-dir with --all.")
     try:
-        from . import render
+        from .studies import render
         import selenium  # noqa: F401  (the PNG export drives Chromium through it)
     except ImportError as exc:
         raise BadInput(f"render needs bokeh and selenium ({exc.name} is missing): "

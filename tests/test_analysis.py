@@ -9,11 +9,11 @@ import pytest
 from numpy.testing import assert_allclose
 
 import gearcore
-from gearcore.cepstrum import lifter_spectrum, rahmonic_values, real_cepstrum
-from gearcore.envelope import band_analytic, envelope_spectrum, fast_kurtogram, kurtogram_levels
-from gearcore.runup import (campbell_crossings, order_map, speed_from_angle, speed_from_tach,
-                            speed_map, spectrogram)
-from gearcore.spectra import sideband_cursors, strongest
+from gearcore.diagnostics.cepstrum import lifter_spectrum, rahmonic_values, real_cepstrum
+from gearcore.diagnostics.envelope import band_analytic, envelope_spectrum, fast_kurtogram, kurtogram_levels
+from gearcore.diagnostics.runup import (campbell_crossings, order_map, speed_from_angle, speed_from_tach,
+                                        speed_map, spectrogram)
+from gearcore.diagnostics.spectra import sideband_cursors, strongest
 
 
 # -- envelope ------------------------------------------------------------------
@@ -173,7 +173,7 @@ def test_campbell_cli_prints_the_crossings():
 
 
 def test_run_up_of_the_full_run_k_d_peaks_near_a_crossing_of_the_mesh_mode():
-    from gearcore.analysis import runup_job
+    from gearcore.diagnostics.analysis import runup_job
 
     o = runup_job(gearcore.GearboxParams().to_dict())
     assert o["samples"] > 140_000
@@ -201,7 +201,7 @@ def test_sideband_cursors_read_the_lines_at_k_z_plus_minus_m():
 
 
 def test_limits_flag_a_broken_tooth_and_pass_a_healthy_gear():
-    from gearcore.indicators import diagnose, indicator_limits
+    from gearcore.diagnostics.indicators import diagnose, indicator_limits
 
     lim = indicator_limits()
     assert lim["fm4"]["warning"] < lim["fm4"]["alarm"] and "3" in lim["fm4"]["source"]

@@ -11,8 +11,8 @@ pn = pytest.importorskip("panel")
 import gearcore  # noqa: E402
 from app.analysis_view import RunupView, SpectrumView  # noqa: E402
 from app.diagnostics_view import DiagnosticsView  # noqa: E402
-from gearcore.envelope import envelope_spectrum  # noqa: E402
-from gearcore.spectra import order_spectrum  # noqa: E402
+from gearcore.diagnostics.envelope import envelope_spectrum  # noqa: E402
+from gearcore.diagnostics.spectra import order_spectrum  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ from app.runner import BUSY_MESSAGE, CRASH_MESSAGE, SessionRunner
 from app.state import (DashboardState, MAX_SAMPLES, Request, Run, expected_samples,
                        regime)
 from app.views import LogSlider, param_widget
-from gearcore.result import SIGNALS
+from gearcore.model.result import SIGNALS
 from gearcore import GearboxParams
 
 

@@ -36,7 +36,7 @@ from hypothesis import strategies as st
 import gearcore
 from gearcore import GearboxParams
 from gearcore.cli import main as cli_main
-from gearcore.params import MAX_PARAMS_FILE_BYTES
+from gearcore.model.params import MAX_PARAMS_FILE_BYTES
 
 from app import state as state_mod
 from app.cost import cost_message, estimate_steps, STEP_BUDGET
@@ -308,7 +308,7 @@ def _number_strategies(name):
     """(valid, any) strategies for a scalar parameter: in range, or anything at all."""
     par = GearboxParams.param[name]
     lo, hi = par.bounds
-    integer = isinstance(par, gearcore.params.Count)
+    integer = isinstance(par, gearcore.model.params.Count)
     if integer:
         valid = st.integers(lo, hi)
         beyond = st.one_of(st.integers(hi + 1, hi + 10**6), st.integers(lo - 10**6, lo - 1))

@@ -27,7 +27,7 @@ from app.runner import BUSY_MESSAGE, SessionRunner
 from app.settings import CACHE_MB
 from app.state import DashboardState, Request, Run
 from gearcore import Result
-from gearcore.result import SIGNALS
+from gearcore.model.result import SIGNALS
 
 #: A short steady run (two mesh periods shown, none to settle).
 QUICK = {"show_mesh": 2, "settle_mesh": 0}

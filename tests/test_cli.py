@@ -17,7 +17,7 @@ from numpy.testing import assert_allclose
 
 import gearcore
 from gearcore.cli import main
-from gearcore.result import SIGNALS, SUMMARY_SIGNALS
+from gearcore.model.result import SIGNALS, SUMMARY_SIGNALS
 
 SHORT = ["--set", "settle_mesh=2", "--set", "show_mesh=3", "--set", "samples_per_mesh=32"]
 SHORT_PARAMS = {"settle_mesh": 2, "show_mesh": 3, "samples_per_mesh": 32}
@@ -182,7 +182,7 @@ def test_cli_set_repeated_in_simulate():
                          "--set", "r=0.5", "--set", "seed=9", "--set", "A=auto")
     assert code == 0, err
     errs = json.loads(out)["meta"]["tooth_errors_um"]
-    assert_allclose(errs, gearcore.mesh.tooth_errors(-4.0, 0.5, 9, 20) * 1e6)
+    assert_allclose(errs, gearcore.model.mesh.tooth_errors(-4.0, 0.5, 9, 20) * 1e6)
 
 
 # ---------------------------------------------------------------------------
@@ -406,7 +406,7 @@ def test_cli_deeply_nested_faults_in_set_exit_2():
 
 
 def test_cli_run_over_the_sample_cap_exit_2_before_allocating():
-    from gearcore.simulate import MAX_SAMPLES
+    from gearcore.model.simulate import MAX_SAMPLES
 
     err = bad("simulate", *HUGE_FULL, parts=["1,208,320,001 samples", "samples_per_mesh",
                                               f"{MAX_SAMPLES:,}"])
@@ -475,7 +475,7 @@ def test_cli_dataset_bad_spec_exit_2(tmp_path, spec, parts):
 
 
 def test_cli_dataset_spec_size_is_limited(tmp_path):
-    from gearcore.dataset import MAX_SPEC_BYTES
+    from gearcore.studies.dataset import MAX_SPEC_BYTES
 
     big = '{"examples": 1, "base": "default"' + " " * MAX_SPEC_BYTES + "}"
     bad("dataset", "--spec", spec_file(tmp_path, big), "--out", str(tmp_path / "d"),

@@ -11,9 +11,9 @@ from numpy.testing import assert_allclose
 
 import gearcore
 from gearcore.cli import main
-from gearcore.dataset import dataset, draw_example, load_spec
-from gearcore.signals import measure
-from gearcore.tsa import average
+from gearcore.studies.dataset import dataset, draw_example, load_spec
+from gearcore.diagnostics.signals import measure
+from gearcore.diagnostics.tsa import average
 
 SPEC = {"examples": 8, "seed": 3, "revolutions": 3, "samples_per_rev": 256,
         "faults": {"healthy": 1, "stiffness": 1, "broken": 1, "pitting": 1},
@@ -84,7 +84,7 @@ def test_resume_and_cli(tmp_path, table):
                 out=buf, err=err)
     assert code == 0, err.getvalue()
     assert buf.getvalue().startswith(f"wrote 9 examples to {out_dir / 'dataset.parquet'}")
-    from gearcore.sweep import read_table
+    from gearcore.studies.table import read_table
     t = read_table(out_dir / "dataset.parquet")
     assert t.num_rows == 9
     assert t.slice(0, 8).column("fm4").to_pylist() == table.column("fm4").to_pylist()

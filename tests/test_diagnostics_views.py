@@ -7,8 +7,8 @@ pn = pytest.importorskip("panel")
 import gearcore  # noqa: E402
 from app.diagnostics_view import DiagnosticsView  # noqa: E402
 from app.sweep_view import MAX_SWEEP_FILE_BYTES, SweepView  # noqa: E402
-from gearcore.indicators import diagnose  # noqa: E402
-from gearcore.sweep import sweep  # noqa: E402
+from gearcore.diagnostics.indicators import diagnose  # noqa: E402
+from gearcore.studies.sweep import sweep  # noqa: E402
 
 
 def test_diagnostics_view_shows_the_diagnosis_and_keeps_its_figures():

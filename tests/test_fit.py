@@ -1,7 +1,7 @@
-"""Known-answer tests of `gearcore fit` (gearcore.fit) on measured-like records.
+"""Known-answer tests of `gearcore fit` (gearcore.diagnostics.fit) on measured-like records.
 
 The records come from the project's own measured-like signal generator
-(`gearcore.measurement.synthetic_record`: a steady run replayed with 1 % speed
+(`gearcore.diagnostics.measurement.synthetic_record`: a steady run replayed with 1 % speed
 drift, through two housing modes at 2.3 and 5.7 kHz -- not a path the fit
 knows, it estimates one -- plus another shaft's tones, random vibration and
 white sensor noise at 10-20 dB SNR), 20 to 30 revolutions at 25.6 kHz.  The
@@ -20,10 +20,10 @@ import numpy as np
 import pytest
 
 from gearcore import GearboxParams
-from gearcore import fit as F
+from gearcore.diagnostics import fit as F
 from gearcore.cli import main
-from gearcore.measurement import Record, analyse, synthetic_record, tach_edges, write_table
-from gearcore.simulate import SimulationError, simulate
+from gearcore.diagnostics.measurement import Record, analyse, synthetic_record, tach_edges, write_table
+from gearcore.model.simulate import SimulationError, simulate
 
 P = GearboxParams()
 Z1 = P.z1

@@ -124,8 +124,8 @@ def test_cycles_finds_a_loop_and_passes_a_tree():
 def test_import_graph_reads_relative_and_function_imports():
     """The graph holds imports made inside functions and resolves relative ones."""
     g = import_graph()
-    assert "gearcore.kernel" in g["gearcore.simulate"]  # `from . import kernel as K`
-    assert "gearcore.params" in g["gearcore"]
+    assert "gearcore.model.kernel" in g["gearcore.model.simulate"]  # `from . import kernel as K`
+    assert "gearcore.model.params" in g["gearcore"]
     assert all(not v.startswith("gearcore.") or v in g for e in g.values() for v in e)
 
 
@@ -153,7 +153,7 @@ def test_gearcore_never_imports_app():
 # loaded from third parties stays, which is what makes this fast: numba, panel and Bokeh
 # load once).  A module that only imports when another of ours was loaded first fails.
 _CHILD = textwrap.dedent("""
-    import importlib, json, sys, traceback
+    import importlib, json, os, sys, traceback
     names = json.loads(sys.argv[1])
     own = tuple(sys.argv[2].split(","))
     failed = {}
@@ -164,6 +164,14 @@ _CHILD = textwrap.dedent("""
             importlib.import_module(name)
         except BaseException:
             failed[name] = traceback.format_exc(limit=3)
+            continue
+        # an installed copy elsewhere (an editable install's finder) must not stand in
+        # for a module missing here
+        away = sorted(m for m, mod in list(sys.modules.items()) if m.split(".")[0] in own
+                      and not os.path.abspath(getattr(mod, "__file__", None) or os.getcwd())
+                      .startswith(os.getcwd() + os.sep))
+        if away:
+            failed[name] = "loaded from outside this checkout: " + ", ".join(away)
     print(json.dumps(failed))
 """)
 
@@ -201,3 +209,85 @@ def test_import_each_catches_a_module_that_needs_another_first(tmp_path):
     (pkg / "second.py").write_text("import sys\nY = sys.modules['probe_pkg.first'].X\n")
     failed = _import_each(["probe_pkg.first", "probe_pkg.second"], ("probe_pkg",), tmp_path)
     assert list(failed) == ["probe_pkg.second"]
+
+
+#: The rooms of gearcore/, bottom to top: a module imports only from its own room and
+#: the rooms below it (docs/architecture.md).
+ROOMS = ("model", "diagnostics", "plotting", "studies", "cli")
+
+
+def _room(name):
+    parts = name.split(".")
+    return parts[1] if len(parts) > 1 and parts[1] in ROOMS else None
+
+
+def test_gearcore_rooms_import_only_downwards():
+    """model <- diagnostics <- plotting <- studies <- cli: no arrow runs back up."""
+    g = import_graph()
+    up = sorted(f"{a} -> {b}" for a, e in g.items() if _room(a) for b in e
+                if _room(b) and ROOMS.index(_room(b)) > ROOMS.index(_room(a)))
+    assert not up, f"imports from a room above: {up}"
+    rooms = {_room(m) for m in g if m.startswith("gearcore.")} - {None}
+    assert rooms == set(ROOMS), rooms  # every room holds modules
+    flat = sorted(m for m in g if m.startswith("gearcore.") and _room(m) is None
+                  and m != "gearcore.__main__")
+    assert not flat, f"modules outside the rooms: {flat}"
+
+
+def test_the_frames_and_the_package_import_no_bokeh():
+    """Numpy-only frames for workers and the command line; Bokeh only for panels and PNGs."""
+    code = ("import sys, gearcore, gearcore.plotting.frames, gearcore.studies.sweep, "
+            "gearcore.diagnostics.analysis, app.jobs; "
+            "print(sorted(m for m in ('bokeh', 'panel') if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip() == "[]"
+    code = "import sys, gearcore.plotting.panels; print('bokeh' in sys.modules)"
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.stdout.strip() == "True", proc.stderr[-2000:]  # the check above can fail
+
+
+#: Dotted names not to resolve: the dashboard's logger, and the command line's
+#: ``python -m gearcore`` entry (importing it runs the command line).
+NOT_OBJECTS = {"gearcore.app", "gearcore.__main__"}
+
+
+def _resolves(name):
+    """Whether a dotted name is a module of this checkout or an attribute of one.
+
+    Only files of this checkout are imported: an installed copy elsewhere (an editable
+    install's finder) would otherwise answer for a module that is missing here."""
+    import importlib
+    parts = name.split(".")
+    for k in range(len(parts), 0, -1):
+        base = ROOT.joinpath(*parts[:k])
+        if not (base.with_suffix(".py").is_file() or (base / "__init__.py").is_file()):
+            continue
+        obj = importlib.import_module(".".join(parts[:k]))
+        for attr in parts[k:]:
+            if not hasattr(obj, attr):
+                return False
+            obj = getattr(obj, attr)
+        return True
+    return False
+
+
+def test_every_dotted_gearcore_name_in_docs_and_code_exists():
+    """Every dotted gearcore name in the docs, the README and the code can be followed."""
+    import re
+    pytest.importorskip("bokeh")  # some citations name the panels
+    pattern = re.compile(r"(?<![\w./-])gearcore(?:\.[A-Za-z_]\w*)+")
+    files = [ROOT / "README.md", ROOT / "Dockerfile", *sorted((ROOT / "docs").glob("*.md"))]
+    for folder in ("gearcore", "app", "tests", "benchmarks", "scripts"):
+        files += sorted((ROOT / folder).rglob("*.py"))
+    names, bad = set(), []
+    for f in files:
+        for m in pattern.finditer(f.read_text(encoding="utf-8")):
+            names.add(m.group(0))
+            if m.group(0) not in NOT_OBJECTS and not _resolves(m.group(0)):
+                bad.append(f"{f.relative_to(ROOT)}: {m.group(0)}")
+    assert len(names) > 100
+    assert not bad, bad
+    assert not _resolves(".".join(("gearcore", "params", "GearboxParams")))  # the flat paths are gone

@@ -13,10 +13,10 @@ import pytest
 from numpy.testing import assert_allclose
 
 import gearcore
-from gearcore.indicators import (INDICATORS, condition_indicators, crest_factor, diagnose,
-                                 energy_ratio, fm0, fm4, kurtosis, m6a, m8a, na4, nb4, rms,
-                                 sideband_level)
-from gearcore.tsa import difference_signal, residual_signal
+from gearcore.diagnostics.indicators import (INDICATORS, condition_indicators, crest_factor, diagnose,
+                                             energy_ratio, fm0, fm4, kurtosis, m6a, m8a, na4, nb4, rms,
+                                             sideband_level)
+from gearcore.diagnostics.tsa import difference_signal, residual_signal
 
 M = 2 ** 20
 

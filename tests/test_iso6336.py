@@ -7,8 +7,8 @@ import numpy as np
 from numpy.testing import assert_allclose
 
 import gearcore
-from gearcore.iso6336 import (cv_coefficients, dynamic_factor, inputs_from_params, kv_method_b,
-                              resonance_speed_rpm)
+from gearcore.studies.iso6336 import (cv_coefficients, dynamic_factor, inputs_from_params, kv_method_b,
+                                      resonance_speed_rpm)
 
 
 def test_kv_regions_by_hand():

@@ -20,7 +20,7 @@ from app.jobs import Failure, fig5_job, likeness_job, resonance_job, solve
 from app.pool import SolverPool
 from app.runner import SessionRunner
 from app.state import Request
-from gearcore.analysis import diagnose_views_job, runup_job
+from gearcore.diagnostics.analysis import diagnose_views_job, runup_job
 
 pytestmark = pytest.mark.slow
 

@@ -12,10 +12,10 @@ import sys
 import numpy as np
 import pytest
 
-import gearcore.kernel  # noqa: F401
-from gearcore.mesh import tooth_error
+import gearcore.model.kernel  # noqa: F401
+from gearcore.model.mesh import tooth_error
 
-K = sys.modules["gearcore.kernel"]
+K = sys.modules["gearcore.model.kernel"]
 
 
 def random_mesh(seed):

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from gearcore import lessons as L
+from gearcore.studies import lessons as L
 from gearcore.cli import main
-from gearcore.paper import FIGURE_PRESETS
+from gearcore.model.figures import FIGURE_PRESETS
 
 ROOT = Path(__file__).resolve().parents[1]
 GOOD = textwrap.dedent("""\

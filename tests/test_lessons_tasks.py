@@ -10,7 +10,7 @@ pn = pytest.importorskip("panel")
 import gearcore  # noqa: E402
 from app.lessons_view import LessonsView  # noqa: E402
 from app.state import DashboardState, Run  # noqa: E402
-from gearcore import lessons as L  # noqa: E402
+from gearcore.studies import lessons as L  # noqa: E402
 
 
 class Lab:
@@ -36,7 +36,7 @@ class Lab:
 
 
 def spread(result, signal):
-    """Tooth-to-tooth spread, computed here from the samples (not gearcore.paper's code):
+    """Tooth-to-tooth spread, computed here from the samples (not gearcore.studies.paper's code):
     every complete mesh period resampled on 128 points of tau, scatter about their mean over
     the mean's own variation."""
     tooth = np.asarray(result.tooth)

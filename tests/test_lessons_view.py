@@ -9,8 +9,8 @@ pn = pytest.importorskip("panel")
 import gearcore  # noqa: E402
 from app.lessons_view import LessonsView, focus_window  # noqa: E402
 from app.state import DashboardState  # noqa: E402
-from gearcore.lessons import default_lessons  # noqa: E402
-from gearcore.paper import FIGURE_PRESETS  # noqa: E402
+from gearcore.studies.lessons import default_lessons  # noqa: E402
+from gearcore.model.figures import FIGURE_PRESETS  # noqa: E402
 
 LESSONS = {lesson["id"]: lesson for lesson in default_lessons()}
 

@@ -1,4 +1,4 @@
-"""Reading recorder files, the tach's edges, the average of a record (gearcore.measurement)."""
+"""Reading recorder files, the tach's edges, the average of a record (gearcore.diagnostics.measurement)."""
 
 import io
 import math
@@ -8,10 +8,10 @@ import pytest
 from numpy.testing import assert_allclose
 
 from gearcore import GearboxParams
-from gearcore import measurement as gm
+from gearcore.diagnostics import measurement as gm
 from gearcore.cli import main
-from gearcore.measurement import (MeasurementError, analyse, load_measurement, read_table,
-                                  synthetic_record, tach_edges, tooth_energy, write_table)
+from gearcore.diagnostics.measurement import (MeasurementError, analyse, load_measurement, read_table,
+                                              synthetic_record, tach_edges, tooth_energy, write_table)
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +91,7 @@ def test_pulses_per_rev_gives_the_same_average(tmp_path):
     p = GearboxParams()
     rec = synthetic_record(p, 6, snr_db=None, drift=0.0, random_level=0.0, tones=())
     # a 4-pulse wheel on the pinion: edges where phi2 passes k*pi/2
-    from gearcore.signals import shaft_angle, tachometer
+    from gearcore.diagnostics.signals import shaft_angle, tachometer
 
     run = rec["result"]
     tach4 = tachometer(run.t, 4 * shaft_angle(run, "pinion"), width_deg=30.0)

@@ -1,4 +1,4 @@
-"""The small pure functions of gearcore.mesh, gearcore.motor and gearcore.friction.
+"""The small pure functions of gearcore.model.mesh, gearcore.model.motor and gearcore.model.friction.
 
 Expected values are derived by hand from MODEL.md sections 4-9, not from the code.
 """
@@ -10,11 +10,11 @@ import pytest
 from numpy.testing import assert_allclose
 
 from gearcore import GearboxParams
-from gearcore.friction import friction_moments
-from gearcore.mesh import (backlash_force, error_shape, load_sharing, mean_stiffness,
-                           mesh_position, mesh_stiffness, pitting_depth, pitting_window,
-                           single_contact_pulse, tooth_error, tooth_errors)
-from gearcore.motor import breakdown_slip, kloss_torque, operating_speed
+from gearcore.model.friction import friction_moments
+from gearcore.model.mesh import (backlash_force, error_shape, load_sharing, mean_stiffness, mesh_position,
+                                 mesh_stiffness, pitting_depth, pitting_window, single_contact_pulse,
+                                 tooth_error, tooth_errors)
+from gearcore.model.motor import breakdown_slip, kloss_torque, operating_speed
 
 A_K, B_K, C_K = 0.25, 0.35, 0.65  # MODEL.md 13 defaults
 C, G = 2.0e9, 0.4
@@ -409,14 +409,14 @@ def test_friction_continuous_across_mesh_periods():
 
 def test_shared_stiffness_hand_value():
     """Csz = C*(1 - g*h)*(sigma*f_i + (1 - sigma)*f_j), by hand."""
-    from gearcore.mesh import shared_stiffness
+    from gearcore.model.mesh import shared_stiffness
     assert shared_stiffness(2e9, 0.3, 1.0, 0.75, 0.5, 1.0) == pytest.approx(2e9 * 0.7 * 0.625, rel=1e-15)
     assert shared_stiffness(2e9, 0.3, 0.0, 0.5, 1.0, 1.0) == pytest.approx(2e9, rel=1e-15)
 
 
 def test_gear_geometry_hand_values():
     """Base radii m*z/2*cos(alpha), ratio z2/z1, base pitch 2*pi*r1/z1 (docs/model.md 3)."""
-    from gearcore.geometry import gear_geometry
+    from gearcore.model.geometry import gear_geometry
     r1, r2, u, p_b = gear_geometry(20, 40, 3.0, 20.0)
     assert r1 == pytest.approx(0.030 * 0.9396926207859084, rel=1e-14)
     assert r2 == pytest.approx(2 * r1, rel=1e-14)
@@ -426,7 +426,7 @@ def test_gear_geometry_hand_values():
 
 def test_mesh_period_and_frequency_are_inverse_and_match_hand_value():
     """980 rpm on 20 teeth: 326.67 mesh periods a second."""
-    from gearcore.geometry import mesh_frequency, mesh_period
+    from gearcore.model.geometry import mesh_frequency, mesh_period
     w = 2 * math.pi * 980 / 60
     assert mesh_frequency(w, 20) == pytest.approx(980 * 20 / 60, rel=1e-14)
     assert mesh_period(w, 20) * mesh_frequency(w, 20) == pytest.approx(1.0, rel=1e-15)
@@ -434,7 +434,7 @@ def test_mesh_period_and_frequency_are_inverse_and_match_hand_value():
 
 def test_operating_slip_gives_the_torque_asked_for():
     """On the Kloss curve, the torque at the operating slip is the torque asked for."""
-    from gearcore.motor import operating_slip
+    from gearcore.model.motor import operating_slip
     s_b = breakdown_slip(1000.0, 980.0, 2.5)
     M_b = 2.5 * 1900.0
     for M in (100.0, 1900.0, 4000.0):
@@ -445,7 +445,7 @@ def test_operating_slip_gives_the_torque_asked_for():
 
 
 def test_rated_speed_keeping_slip_keeps_the_rated_slip():
-    from gearcore.motor import rated_speed_keeping_slip
+    from gearcore.model.motor import rated_speed_keeping_slip
     n = rated_speed_keeping_slip(1500.0, 1000.0, 980.0)
     assert n == pytest.approx(1470.0, rel=1e-15)
     assert 1 - n / 1500.0 == pytest.approx(1 - 980.0 / 1000.0, rel=1e-13)

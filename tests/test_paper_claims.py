@@ -1,7 +1,7 @@
 """The claims of Bartelmus's paper, measured on our model (docs/paper.md, "How we measure").
 
 Each test names the claim (a-h of the reproduction issue), computes its stated
-metric with the public API and the measures of `gearcore.paper`, and asserts
+metric with the public API and the measures of `gearcore.studies.paper`, and asserts
 the threshold docs/paper.md gives.  Where our model does not do what the paper
 reports, the test is a characterisation test (``test_characterisation_*``): it
 asserts what the model does and says so in its docstring.  Figs. 10-17 run under
@@ -17,10 +17,11 @@ import numpy as np
 import pytest
 
 import gearcore
-from gearcore import paper
-from gearcore.paper import (FAULTY_TOOTH, FIGURE_PRESETS, IMPULSE_RUN, fault_extent,
-                            fault_fidelity, impulse_onsets, mesh_and_natural_peaks, pearson,
-                            peak_sweep, tooth_map, tooth_spread)
+from gearcore.diagnostics.correlation import pearson
+from gearcore.model.figures import FAULTY_TOOTH, FIGURE_PRESETS, HEALTHY
+from gearcore.studies import paper
+from gearcore.studies.paper import (IMPULSE_RUN, fault_extent, fault_fidelity, impulse_onsets,
+                                    mesh_and_natural_peaks, peak_sweep, tooth_map, tooth_spread)
 
 ISSUE_FIGURES = ["fig2", "fig3", "fig4", "fig5", "fig9", "fig10", "fig11", "fig12", "fig13",
                  "fig14", "fig15", "fig16", "fig17"]
@@ -151,7 +152,7 @@ def test_presets_fault_figures_fault_the_same_tooth():
     (pit,) = FIGURE_PRESETS["fig17"]["params"]["faults"]
     assert pit["kind"] == "pitting" and pit["tooth"] == FAULTY_TOOTH
     for name in ("fig13", "fig14", "fig15", "fig16", "fig17"):
-        assert FIGURE_PRESETS[name]["reference"] == paper.HEALTHY
+        assert FIGURE_PRESETS[name]["reference"] == HEALTHY
 
 
 def test_presets_fig12_variants_and_fig5_sweep():
@@ -178,7 +179,7 @@ def test_claim_a_undamped_coupling_kd_and_da_alike(period4):
 
 @pytest.fixture(scope="module")
 def likeness():
-    """r(K_d, Δa) and r(K_d, Δv) of steady runs against C_s (gearcore.paper)."""
+    """r(K_d, Δa) and r(K_d, Δv) of steady runs against C_s (gearcore.studies.paper)."""
     return paper.coupling_damping_likeness()
 
 
@@ -529,7 +530,7 @@ def test_claim_h_peak_depends_on_error_mode(sweep):
 
 
 def test_measure_all_numbers_are_finite():
-    """docs/paper.md quotes `gearcore.paper.measure_all`; every number in it is finite."""
+    """docs/paper.md quotes `gearcore.studies.paper.measure_all`; every number in it is finite."""
     m = paper.measure_all()
 
     def flat(v):
@@ -546,10 +547,10 @@ def test_measure_all_numbers_are_finite():
 
 
 def test_figures_default_mesh_period_is_the_default_drives():
-    """gearcore.figures holds the default drive's mesh period as a number (it imports
+    """gearcore.model.figures holds the default drive's mesh period as a number (it imports
     nothing); it must be the T the model computes for the defaults (2*pi/(w_op*z1))."""
-    from gearcore.figures import DEFAULT_MESH_PERIOD_S
-    from gearcore.simulate import derived
+    from gearcore.model.figures import DEFAULT_MESH_PERIOD_S
+    from gearcore.model.simulate import derived
     assert DEFAULT_MESH_PERIOD_S == pytest.approx(derived(gearcore.GearboxParams())["T"], rel=1e-12)
     assert DEFAULT_MESH_PERIOD_S == pytest.approx(60.0 / (980.0 * 20), rel=1e-12)
 

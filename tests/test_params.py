@@ -14,8 +14,8 @@ from numpy.testing import assert_allclose
 
 import gearcore
 from gearcore import GearboxParams, preset, presets
-from gearcore.params import MAX_FAULTS, MAX_PARAMS_FILE_BYTES
-from gearcore.simulate import derived
+from gearcore.model.params import MAX_FAULTS, MAX_PARAMS_FILE_BYTES
+from gearcore.model.simulate import derived
 
 NUMERIC = [n for n in GearboxParams.names() if n not in ("A", "faults")]
 
@@ -714,12 +714,11 @@ def test_meta_docs_parameter_table_up_to_date():
 
 
 def _public_callables():
-    import gearcore.cli, gearcore.friction, gearcore.kernel, gearcore.mesh, gearcore.modal
-    import gearcore.motor, gearcore.params, gearcore.result, gearcore.scenarios
-    import gearcore.simulate as sim
+    import gearcore.cli
+    from gearcore.model import friction, kernel, mesh, modal, motor, params, result, scenarios
+    from gearcore.model import simulate as sim
 
-    for mod in (gearcore.cli, gearcore.friction, gearcore.kernel, gearcore.mesh, gearcore.modal,
-                gearcore.motor, gearcore.params, gearcore.result, gearcore.scenarios, sim):
+    for mod in (gearcore.cli, friction, kernel, mesh, modal, motor, params, result, scenarios, sim):
         for name, obj in vars(mod).items():
             fn = getattr(obj, "py_func", obj)  # numba dispatchers
             if inspect.isfunction(fn) and fn.__module__ == mod.__name__:
@@ -741,7 +740,7 @@ def test_meta_no_mutable_default_arguments():
 
 
 def test_parse_A_reads_auto_and_numbers_and_names_A_otherwise():
-    from gearcore.params import parse_A
+    from gearcore.model.params import parse_A
     assert parse_A("auto") == "auto"
     assert parse_A(" auto ") == "auto"
     assert parse_A("12.5") == 12.5
@@ -752,7 +751,7 @@ def test_parse_A_reads_auto_and_numbers_and_names_A_otherwise():
 @pytest.mark.parametrize("key", ["factor", "depth_um", "start", "end"])
 def test_fault_ranges_are_the_bounds_the_declaration_enforces(key):
     """FAULT_RANGES (what the dashboard's fault sliders span) is what a fault is checked against."""
-    from gearcore.params import FAULT_RANGES
+    from gearcore.model.params import FAULT_RANGES
     lo, hi = FAULT_RANGES[key]
     base = ({"kind": "stiffness", "tooth": 1, "factor": 0.5} if key == "factor" else
             {"kind": "pitting", "tooth": 1, "depth_um": 10.0, "start": 0.2, "end": 0.8})

@@ -5,7 +5,7 @@ with: an analytic result (a static equilibrium, the natural frequencies of a
 linear system computed here with scipy), a conservation law (energy with the
 dissipation integrated here from MODEL.md's formulas), or an exact property of
 Eq. 4 (no force inside the clearance).  Parts of the model are switched off in
-the packed parameter array (`gearcore.kernel` P_* constants) where MODEL.md has
+the packed parameter array (`gearcore.model.kernel` P_* constants) where MODEL.md has
 no parameter for it (the motor, the load).
 """
 
@@ -19,10 +19,10 @@ from numpy.testing import assert_allclose
 from scipy.integrate import simpson
 
 import gearcore
-from gearcore import kernel as K
+from gearcore.model import kernel as K
 from oracle import model as om
 
-S = sys.modules["gearcore.simulate"]      # the module (gearcore.simulate is the function)
+S = sys.modules["gearcore.model.simulate"]      # the module (gearcore.simulate is the function)
 
 # kernel state z = [phi2, q1 = phi1 - phi2, x = r1*phi2 - r2*phi3, q3 = phi3 - phi4, w1..w4]
 Z_PHI2, Z_Q1, Z_X, Z_Q3, Z_W1, Z_W2, Z_W3, Z_W4 = range(8)

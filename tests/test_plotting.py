@@ -1,4 +1,4 @@
-"""The data the five panels show (gearcore.plotting.frame), without a browser."""
+"""The data the five panels show (gearcore.plotting.frames.frame), without a browser."""
 
 import math
 
@@ -7,7 +7,8 @@ import pytest
 from scipy import stats
 
 import gearcore
-from gearcore.plotting import FULL_RESOLUTION_LIMIT, PANELS, frame, pearson
+from gearcore.diagnostics.correlation import pearson
+from gearcore.plotting.frames import FULL_RESOLUTION_LIMIT, PANELS, frame
 
 
 @pytest.fixture(scope="module")

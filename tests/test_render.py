@@ -1,4 +1,4 @@
-"""gearcore render: the figure presets drawn as PNG (gearcore/render.py)."""
+"""gearcore render: the figure presets drawn as PNG (gearcore/studies/render.py)."""
 
 import io
 import subprocess
@@ -9,8 +9,8 @@ import pytest
 pytest.importorskip("bokeh")
 
 from gearcore import cli  # noqa: E402
-from gearcore.paper import FIGURE_PRESETS  # noqa: E402
-from gearcore.render import _png_size, preset_layout  # noqa: E402
+from gearcore.model.figures import FIGURE_PRESETS  # noqa: E402
+from gearcore.studies.render import _png_size, preset_layout  # noqa: E402
 
 
 def _figures(layout):

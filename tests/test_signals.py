@@ -12,8 +12,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 import gearcore
-from gearcore.signals import (Housing, housing_response, measure, pulse_times, shaft_angle,
-                              tachometer)
+from gearcore.diagnostics.signals import (Housing, housing_response, measure, pulse_times, shaft_angle,
+                                          tachometer)
 
 FS = 40_000.0
 

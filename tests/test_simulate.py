@@ -8,9 +8,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 import gearcore
-from gearcore import kernel as K
-from gearcore.simulate import (SimulationCancelled, SimulationError, derived, initial_state,
-                               max_step, pack, run_kernel, tolerances)
+from gearcore.model import kernel as K
+from gearcore.model.simulate import (SimulationCancelled, SimulationError, derived, initial_state, max_step,
+                                     pack, run_kernel, tolerances)
 
 
 @pytest.fixture(scope="module")

@@ -15,8 +15,8 @@ from numpy.testing import assert_allclose
 
 import gearcore
 from gearcore.cli import main
-from gearcore.sweep import (_chunks, expand, fig5_points, local_cluster, read_table,
-                            resonance_points, sweep)
+from gearcore.studies.sweep import _chunks, expand, fig5_points, local_cluster, resonance_points, sweep
+from gearcore.studies.table import read_table
 
 GRID = {"e1_um": [5.0, 15.0], "C_s": [0.0, 50.0]}
 

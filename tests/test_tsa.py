@@ -15,10 +15,10 @@ from numpy.testing import assert_allclose
 from scipy.interpolate import CubicSpline, PchipInterpolator
 
 import gearcore
-from gearcore.signals import measure, shaft_angle
-from gearcore.spectra import order_lines, order_spectrum
-from gearcore.tsa import (average, cubic_spline, difference_signal, pchip, regular_signal,
-                          residual_signal, synchronous_average)
+from gearcore.diagnostics.signals import measure, shaft_angle
+from gearcore.diagnostics.spectra import order_lines, order_spectrum
+from gearcore.diagnostics.tsa import (average, cubic_spline, difference_signal, pchip, regular_signal,
+                                      residual_signal, synchronous_average)
 
 
 def _at_angles(avg, theta):

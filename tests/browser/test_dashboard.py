@@ -253,7 +253,7 @@ def test_load_parameters_file_and_a_bad_file_changes_nothing(open_page):
 
 
 def test_uploading_a_file_of_several_mb_gives_a_message_and_the_page_stays_usable(open_page):
-    from gearcore.params import MAX_PARAMS_FILE_BYTES
+    from gearcore.model.params import MAX_PARAMS_FILE_BYTES
 
     pg = open_page()
     # 5 MB: over the server's websocket message limit (4 MiB, as in the Docker image), so

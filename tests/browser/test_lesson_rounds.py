@@ -43,7 +43,7 @@ def lesson_select(pg, label_start):
 
 def test_a_lessons_predict_change_reveal_round_and_progress_in_the_address(open_page):
     import gearcore
-    from gearcore.paper import tooth_spread
+    from gearcore.studies.paper import tooth_spread
 
     pg = open_page()
     open_lessons(pg)

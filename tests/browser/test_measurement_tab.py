@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from gearcore import GearboxParams
-from gearcore.measurement import synthetic_record, write_table
+from gearcore.diagnostics.measurement import synthetic_record, write_table
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 

@@ -23,8 +23,8 @@ import math
 
 import numpy as np
 
-from gearcore.params import GearboxParams, check_conditions
-from gearcore.simulate import derived
+from gearcore.model.params import GearboxParams, check_conditions
+from gearcore.model.simulate import derived
 
 #: Fast time scales (1/|eigenvalue|) allowed per mesh period.
 MAX_RATE_PER_MESH = 600.0

@@ -8,7 +8,7 @@ pinion revolution (order n = n-th harmonic of the pinion speed f1),
     Y(n) = H(n f1) * Da_c(n) + E(n),     E(n) ~ complex normal, variance v(n),
 
 with v(n) the variance of the average's order n estimated from the spread of
-the revolutions (`gearcore.measurement.analyse`).
+the revolutions (`gearcore.diagnostics.measurement.analyse`).
 
 The path
 --------
@@ -64,10 +64,10 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.stats import chi2 as chi2_dist
 
+from ..model.params import GearboxParams
+from ..model.simulate import derived, simulate
 from .measurement import Record, analyse, load_measurement
-from .params import GearboxParams
 from .signals import shaft_angle
-from .simulate import derived, simulate
 from .tsa import synchronous_average
 
 __all__ = [
@@ -136,8 +136,8 @@ def model_spectrum(params, faults, n_orders, revolutions=MODEL_REVOLUTIONS, max_
     A steady run (`gearcore.simulate`) records `revolutions` + 1 revolutions
     after at least two revolutions of settling; the revolution marks come from
     the pinion angle itself (phi2 = 2*pi*k: tooth 0 enters mesh) and the
-    average is `gearcore.tsa.synchronous_average` on them.  Raises
-    `gearcore.simulate.SimulationError` if the solver stops.
+    average is `gearcore.diagnostics.tsa.synchronous_average` on them.  Raises
+    `gearcore.model.simulate.SimulationError` if the solver stops.
     """
 
     p = _model_params(params, faults, revolutions)
@@ -383,7 +383,7 @@ def fit_record(measured, params, baseline=None, *, alpha=DEFAULT_ALPHA, map_fn=N
 
     Parameters
     ----------
-    measured, baseline : gearcore.measurement.MeasuredAverage
+    measured, baseline : gearcore.diagnostics.measurement.MeasuredAverage
     params : GearboxParams or dict
         Known design and operation, without faults.
     alpha : float
@@ -509,8 +509,8 @@ def fit(measurement, params, baseline=None, *, channels=None, scale=1.0, rpm=Non
         max_seconds=60.0):
     """`fit_record` from files (or `Record` objects): read, average, fit.
 
-    Raises `gearcore.measurement.MeasurementError` / `FitError` on bad input and
-    `gearcore.simulate.SimulationError` if the solver fails.
+    Raises `gearcore.diagnostics.measurement.MeasurementError` / `FitError` on bad input and
+    `gearcore.model.simulate.SimulationError` if the solver fails.
     """
 
     p = check_params(params)

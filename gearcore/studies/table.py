@@ -1,6 +1,6 @@
 """Parquet storage of sweep and dataset tables: written in parts, resumed, merged in order.
 
-A long run (`gearcore.sweep.sweep`, `gearcore.dataset.dataset`) writes each finished
+A long run (`gearcore.studies.sweep.sweep`, `gearcore.studies.dataset.dataset`) writes each finished
 chunk at once as a part file in ``<out>.parts/`` (`write_part`); a re-run reads what
 is there (`existing_tables`), runs only the missing points, and at the end merges
 everything into ``<out>`` in the run's order (`concat_tables`, `order_rows`,
@@ -12,7 +12,7 @@ import os
 import uuid
 from pathlib import Path
 
-from .params import Count, GearboxParams
+from ..model.params import Count, GearboxParams
 
 __all__ = ["pyarrow_modules", "param_type", "read_table", "parts_dir", "existing_tables",
            "concat_tables", "write_atomic", "write_part", "remove_parts", "order_rows"]
@@ -37,8 +37,8 @@ def param_type(name):
 
 
 def read_table(path):
-    """A sweep or dataset table written by `gearcore.sweep.sweep` or `gearcore.dataset.dataset`
-    (a `pyarrow.Table`)."""
+    """A sweep or dataset table written by `gearcore.studies.sweep.sweep` or
+    `gearcore.studies.dataset.dataset` (a `pyarrow.Table`)."""
     _, pq = pyarrow_modules()
     return pq.read_table(path)
 

@@ -10,7 +10,7 @@ clean), the condition indicators and the labels are written as one row of
 Example i is drawn from ``numpy.random.default_rng([spec seed, i])``, so it
 does not depend on how many examples there are, on the order they run in or
 on the machine they run on; a run cut short resumes where it stopped (the
-sweep machinery of `gearcore.sweep` is used, local pool or Dask).
+sweep machinery of `gearcore.studies.sweep` is used, local pool or Dask).
 
 Spec (all keys optional except "examples"; docs/diagnostics.md has the full
 schema)::
@@ -46,14 +46,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .indicators import INDICATORS, condition_indicators, run_length
-from .params import GearboxParams, _short, json_loads, preset, read_text_file
-from .signals import DEFAULT_TONES, Housing, measure
-from .simulate import SimulationError, simulate
+from ..diagnostics.indicators import INDICATORS, condition_indicators, run_length
+from ..diagnostics.signals import DEFAULT_TONES, Housing, measure
+from ..diagnostics.tsa import average
+from ..model.params import GearboxParams, _short, json_loads, preset, read_text_file
+from ..model.simulate import SimulationError, simulate
 from .sweep import run_points
 from .table import (concat_tables, existing_tables, order_rows, param_type, parts_dir,
                     pyarrow_modules, remove_parts, write_atomic, write_part)
-from .tsa import average
 
 __all__ = ["DEFAULT_SPEC", "FAULT_LABELS", "load_spec", "draw_example", "evaluate_example",
            "dataset", "dataset_columns"]
@@ -352,7 +352,7 @@ def dataset(spec, out_dir, *, workers=None, dask=None, start_method=None, resume
     out_dir : str or Path
         Folder to write; created if missing.
     workers, dask, start_method, progress, max_seconds
-        As for `gearcore.sweep.sweep`.
+        As for `gearcore.studies.sweep.sweep`.
     resume : bool
         Keep examples already written (False: draw everything again).
 

@@ -1,7 +1,7 @@
 """Pearson's correlation coefficient, the likeness measure of the readout and of the paper's claims.
 
 One function for both: the dashboard's readout of r(K_d, Δa) over the shown window
-(`gearcore.plotting.frame`) and the numbers docs/paper.md quotes (`gearcore.paper`),
+(`gearcore.plotting.frames.frame`) and the numbers docs/paper.md quotes (`gearcore.studies.paper`),
 so the two always agree.
 """
 

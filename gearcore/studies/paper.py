@@ -4,7 +4,7 @@ W. Bartelmus, "Transformation of gear inter-teeth forces into acceleration and
 velocity".  docs/paper.md sets each of our figures beside the paper's and
 gives the numbers measured here ("How we measure"); tests/test_paper_claims.py
 asserts them.  `measure_all` computes every number docs/paper.md quotes.  The
-figures' parameter sets and panels are data in `gearcore.figures` (re-exported
+figures' parameter sets and panels are data in `gearcore.model.figures` (re-exported
 here).
 """
 
@@ -14,19 +14,18 @@ import math
 
 import numpy as np
 
-from .correlation import pearson
-from .figures import FAULT_WINDOW_T, FAULTY_TOOTH, FIGURE_PRESETS, FIXED_A, HEALTHY, figure_names
-from .geometry import mesh_frequency
-from .modal import modes
-from .params import GearboxParams, preset
-from .simulate import simulate
+from ..diagnostics.correlation import pearson
+from ..model.figures import FAULTY_TOOTH, FIGURE_PRESETS
+from ..model.geometry import mesh_frequency
+from ..model.modal import modes
+from ..model.params import GearboxParams, preset
+from ..model.simulate import simulate
 
 __all__ = [
-    "FIGURE_PRESETS", "FAULTY_TOOTH", "FAULT_WINDOW_T", "HEALTHY", "IMPULSE_RUN", "figure_names",
-    "pearson", "mesh_periods", "synchronous_matrix", "tooth_spread", "impulse_onsets", "impulse_clarity",
+    "IMPULSE_RUN", "mesh_periods", "synchronous_matrix", "tooth_spread", "impulse_onsets", "impulse_clarity",
     "tooth_map", "fault_extent", "fault_fidelity", "peak_sweep", "line_spectrum",
     "mesh_and_natural_peaks", "runup_swing", "measure_all", "COUPLING_DAMPINGS",
-    "damping_impedance", "coupling_damping_likeness", "FIXED_A",
+    "damping_impedance", "coupling_damping_likeness",
 ]
 
 

@@ -2,7 +2,7 @@
 
 A lessons file is YAML (docs/lessons.md has the schema, an example and how to
 write one).  The package's own lessons, one per figure of the paper, are in
-``gearcore/data/lessons.yaml``; a teacher writes their own without Python and
+``gearcore/studies/data/lessons.yaml``; a teacher writes their own without Python and
 checks it with ``gearcore lessons --check FILE``.
 
 - `check_text` and `check_file` return every mistake as a `Problem` naming the
@@ -32,11 +32,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..diagnostics.correlation import pearson
+from ..model.mesh import tooth_error
+from ..model.params import GearboxParams, PRESETS, preset
+from ..model.simulate import pack
 from . import paper
-from .correlation import pearson
-from .mesh import tooth_error
-from .params import GearboxParams, PRESETS, preset
-from .simulate import pack
 
 __all__ = ["Problem", "LessonsFileError", "Lessons", "check_text", "check_file", "load_text",
            "load_file", "default_lessons", "measure", "measure_label", "judge", "DIRECTIONS",
@@ -561,10 +561,10 @@ _DEFAULT = None
 
 
 def default_lessons():
-    """The package's own lessons (gearcore/data/lessons.yaml): one per figure of the paper."""
+    """The package's own lessons (gearcore/studies/data/lessons.yaml): one per figure of the paper."""
     global _DEFAULT
     if _DEFAULT is None:
-        text = resources.files("gearcore").joinpath("data/lessons.yaml").read_text("utf-8")
+        text = resources.files(__package__).joinpath("data/lessons.yaml").read_text("utf-8")
         _DEFAULT = load_text(text, "gearcore lessons")
     return _DEFAULT
 
@@ -624,17 +624,17 @@ def measure(spec, result, reference=None):
 
     pearson
         Pearson r of signals a and b (|r| with ``abs``), over operating period
-        ``period`` of a full run, else the whole record (`gearcore.correlation.pearson`).
+        ``period`` of a full run, else the whole record (`gearcore.diagnostics.correlation.pearson`).
     peak
         The largest (``of: max``), smallest or peak-to-peak value of ``signal``.
     spread
-        `gearcore.paper.tooth_spread`: the signal's scatter about its average mesh period.
+        `gearcore.studies.paper.tooth_spread`: the signal's scatter about its average mesh period.
     disturbed_periods
         The number of mesh periods in which ``signal`` departs from the `reference`
         run (the pinned one) by more than ``threshold`` times the reference's
         peak-to-peak value: counted over the whole record when the parameters have
         no local fault, else around one pass of the faulty tooth
-        (`gearcore.paper.fault_extent`, the measure docs/paper.md uses).
+        (`gearcore.studies.paper.fault_extent`, the measure docs/paper.md uses).
     """
 
     kind = spec["kind"]
@@ -697,7 +697,7 @@ def error_function_revolution(params, n=48, first_tooth=0):
 
     Tooth pair i (i = first_tooth, first_tooth + 1, ... modulo z1) is in mesh during mesh
     period k = 0 .. z1-1; E_r(tau, i) = e_i * shape(tau; a_e) minus any pit (docs/model.md 6, 8;
-    `gearcore.mesh.tooth_error`).
+    `gearcore.model.mesh.tooth_error`).
 
     Returns
     -------

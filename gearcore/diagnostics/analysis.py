@@ -1,8 +1,9 @@
 """The analyst's views as data: what the Diagnostics tab and ``gearcore diagnose`` show.
 
-Functions here gather the signal-processing functions of `gearcore.spectra`,
-`gearcore.envelope`, `gearcore.cepstrum` and `gearcore.runup` for one signal
-and one speed, and return plain dicts of numbers and arrays.  The ``*_job``
+Functions here gather the signal-processing functions of `gearcore.diagnostics.spectra`,
+`gearcore.diagnostics.envelope`, `gearcore.diagnostics.cepstrum` and
+`gearcore.diagnostics.runup` for one signal and one speed, and return plain dicts of
+numbers and arrays.  The ``*_job``
 functions take plain arguments and run in the dashboard's worker processes
 (this module imports neither panel nor bokeh).
 """
@@ -14,14 +15,14 @@ import time
 
 import numpy as np
 
+from ..model.params import GearboxParams
+from ..model.simulate import simulate
 from .cepstrum import rahmonic_values, real_cepstrum
 from .envelope import envelope_spectrum, fast_kurtogram
 from .indicators import diagnose
-from .params import GearboxParams
 from .runup import (campbell_crossings, frame_speeds, order_map, spectrogram, speed_from_angle,
                     speed_map)
 from .signals import measure, shaft_angle
-from .simulate import simulate
 
 __all__ = ["diagnose_job", "diagnose_views_job", "envelope_view", "cepstrum_view", "runup_views", "runup_job",
            "DEFAULT_HARMONICS", "RUNUP_NPERSEG", "RUNUP_HOP", "MAP_NPERSEG", "MAP_HOP"]
@@ -39,7 +40,7 @@ MAP_HOP = 32
 
 
 def diagnose_job(params, revolutions, snr_db, seed, shaft):
-    """`gearcore.indicators.diagnose` with a healthy baseline, from plain arguments."""
+    """`gearcore.diagnostics.indicators.diagnose` with a healthy baseline, from plain arguments."""
 
     return diagnose(GearboxParams.from_dict(params), revolutions=revolutions, snr_db=snr_db,
                     seed=seed, shaft=shaft, baseline=True)
@@ -51,7 +52,7 @@ def diagnose_views_job(params, revolutions, snr_db, seed, shaft):
     Returns
     -------
     (Diagnosis, dict)
-        The dict holds ``kurtogram`` (`gearcore.envelope.Kurtogram`) and
+        The dict holds ``kurtogram`` (`gearcore.diagnostics.envelope.Kurtogram`) and
         ``cepstrum`` (`cepstrum_view`) of the measurement's signal.
     """
     d = diagnose_job(params, revolutions, snr_db, seed, shaft)
@@ -159,7 +160,7 @@ def runup_views(x, fs, t, speed_hz, runup, max_order=200.0, f_max=None, speed_bi
     speed_bins : int
         Bins of the speed axis, from 0 to the run-up's largest speed. [-]
     nperseg, hop : int
-        Frame length and step of the spectrogram (see `gearcore.runup.spectrogram`). [-]
+        Frame length and step of the spectrogram (see `gearcore.diagnostics.runup.spectrogram`). [-]
     map_nperseg, map_hop : int
         The same for the order map and the speed map. [-]
 
@@ -210,7 +211,7 @@ def runup_job(params, snr_db=20.0, seed=0, harmonics=DEFAULT_HARMONICS, f_max=No
     -------
     dict
         `runup_views`' arrays (float32 maps in dB re 1 m/s^2, floor -80 dB) plus
-        ``crossings`` (`gearcore.runup.campbell_crossings`), ``natural_hz``,
+        ``crossings`` (`gearcore.diagnostics.runup.campbell_crossings`), ``natural_hz``,
         ``mesh_mode``, ``speed_op_hz`` (the pinion's operating speed), ``z1``,
         ``kd_peak`` (speed [Hz] and K_d of the run-up's largest K_d), ``kd_speed``
         (K_d's largest value in each speed bin of the run-up; the speed is the

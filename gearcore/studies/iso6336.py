@@ -59,8 +59,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .geometry import geometry, nominal_load
-from .mesh import tooth_errors
+from ..model.geometry import geometry, nominal_load
+from ..model.mesh import tooth_errors
 
 __all__ = ["KvInputs", "inputs_from_params", "cv_coefficients", "kv_method_b", "dynamic_factor",
            "resonance_speed_rpm"]

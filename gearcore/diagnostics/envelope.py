@@ -101,7 +101,7 @@ def envelope_spectrum(x, fs, f_lo, f_hi, window="hann"):
     f_lo, f_hi : float
         Band demodulated. [Hz]
     window : str
-        Window of the envelope's spectrum (see `gearcore.spectra.amplitude_spectrum`).
+        Window of the envelope's spectrum (see `gearcore.diagnostics.spectra.amplitude_spectrum`).
 
     Returns
     -------

@@ -636,7 +636,7 @@ def check_conditions(v):
 # ---------------------------------------------------------------------------
 #: The named parameter sets: name -> {"doc": one line, "scenario": the default scenario,
 #: "params": changes from the defaults}.  "default" and "chaari2012" are defined here;
-#: the paper's figures follow, each entry the very mapping of `gearcore.figures.FIGURE_PRESETS`
+#: the paper's figures follow, each entry the very mapping of `gearcore.model.figures.FIGURE_PRESETS`
 #: (which adds the panels to draw).  `preset` looks a name up; `presets` lists them.
 PRESETS = {
     "default": {

@@ -66,7 +66,7 @@ def rated_speed_keeping_slip(n_sync_rpm, n_sync_rpm_before, n_rated_rpm_before):
     A change of the synchronous speed alone (a motor with another number of pole pairs,
     or one fed at another frequency) keeps its rated slip, so the rated speed follows:
     ``n_rated = n_sync*(n_rated_before/n_sync_before)`` (docs/model.md 9).  The
-    dashboard's n_sync slider and the speed sweeps (`gearcore.sweep.resonance_points`)
+    dashboard's n_sync slider and the speed sweeps (`gearcore.studies.sweep.resonance_points`)
     move both speeds so.
 
     Parameters

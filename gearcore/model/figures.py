@@ -3,9 +3,9 @@
 W. Bartelmus, "Transformation of gear inter-teeth forces into acceleration and
 velocity".  This module holds data only and imports nothing, so that any module
 (the parameter declaration, the claims, the lessons, the dashboard) may read it.
-`gearcore.params.PRESETS` lists these entries after its own presets; the measures
-of the paper's claims are in `gearcore.paper`, the lessons about each figure in
-gearcore/data/lessons.yaml (`gearcore.lessons`).
+`gearcore.model.params.PRESETS` lists these entries after its own presets; the measures
+of the paper's claims are in `gearcore.studies.paper`, the lessons about each figure in
+gearcore/studies/data/lessons.yaml (`gearcore.studies.lessons`).
 
 Each entry of `FIGURE_PRESETS`:
 
@@ -64,7 +64,7 @@ HEALTHY = {"label": "healthy gear", "params": {"faults": []}}
 _ZOOM_STEADY = [50.0, 53.0]  # three mesh periods right after settling [T]
 #: Nominal mesh period T of the default drive (20 pinion teeth at the rated 980 rpm). [s]
 #: A number here because this module imports nothing; tests/test_paper_claims.py checks
-#: it against `gearcore.geometry.mesh_period` of the default parameters.
+#: it against `gearcore.model.geometry.mesh_period` of the default parameters.
 DEFAULT_MESH_PERIOD_S = 3.0612244897959182e-3
 _P4_ZOOM_S = [3.0, 3.0 + 3 * DEFAULT_MESH_PERIOD_S]  # three mesh periods late in period 4 [s]
 

@@ -4,7 +4,7 @@
     gearcore render --all --out-dir assets/gallery
 
 Every signal panel is drawn by the dashboard's own plotting code
-(`gearcore.plotting.frame` and `gearcore.plotting.PanelSet`), so the gallery
+(`gearcore.plotting.frames.frame` and `gearcore.plotting.panels.PanelSet`), so the gallery
 and the dashboard always show the same thing: same lines, units, tooth-pair
 boundaries and T / T_n scale bars.  Two kinds of panel the dashboard has no
 plot for are drawn here in the same style: the tooth error function
@@ -31,13 +31,14 @@ from bokeh.layouts import column
 from bokeh.models import Div, FixedTicker, Label, Legend, LegendItem, Range1d, Span
 from bokeh.plotting import figure
 
-from .figures import FIGURE_PRESETS
-from .mesh import tooth_error
+from ..model.figures import FIGURE_PRESETS
+from ..model.mesh import tooth_error
+from ..model.params import PRESETS, preset
+from ..model.simulate import pack, simulate
+from ..plotting.export import chromium_webdriver, save_png
+from ..plotting.frames import LINE_COLOR, PANELS, REF_COLOR, X_UNITS, caption_text, frame, x_scale
+from ..plotting.panels import PanelSet
 from .paper import coupling_damping_likeness, peak_sweep
-from .params import PRESETS, preset
-from .plotting import (LINE_COLOR, PANELS, PanelSet, REF_COLOR, X_UNITS, caption_text,
-                       chromium_webdriver, frame, save_png, x_scale)
-from .simulate import pack, simulate
 
 __all__ = ["preset_layout", "render_preset", "render_all", "panel_runs", "error_function_um",
            "DEFAULT_WIDTH", "PANEL_HEIGHT", "EXTRA_FIGURES", "coupling_damping_figure",
@@ -191,7 +192,7 @@ ZERO_AT = 1.0
 def coupling_damping_figure(curve, width=DEFAULT_WIDTH, height=2 * PANEL_HEIGHT, title=None):
     """r(K_d, Δa) and r(K_d, Δv) against C_s on a log axis, C_s = 0 shown (at `ZERO_AT`).
 
-    `curve`: `gearcore.paper.coupling_damping_likeness` (or a mapping with the same keys).
+    `curve`: `gearcore.studies.paper.coupling_damping_likeness` (or a mapping with the same keys).
     The least likeness is marked (solid) beside its estimate from the pinion's damping
     impedance at the mesh mode, 2 pi f_n I_1p (dashed).
     """
@@ -289,7 +290,7 @@ def render_preset(name, path, *, width=DEFAULT_WIDTH, webdriver=None, timeout=60
     Parameters
     ----------
     name : str
-        A key of `gearcore.figures.FIGURE_PRESETS`.
+        A key of `gearcore.model.figures.FIGURE_PRESETS`.
     path : str or path-like
         Where to write the PNG.
     webdriver : selenium WebDriver, optional

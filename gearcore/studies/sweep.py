@@ -40,18 +40,18 @@ from concurrent.futures import FIRST_COMPLETED, Executor, ProcessPoolExecutor, w
 
 import numpy as np
 
-from .indicators import INDICATORS, condition_indicators, run_length
+from ..diagnostics.indicators import INDICATORS, condition_indicators, run_length
+from ..diagnostics.signals import DEFAULT_TONES, Housing, measure
+from ..diagnostics.tsa import average
+from ..model.modal import modes
+from ..model.motor import rated_speed_keeping_slip
+from ..model.params import GearboxParams, preset
+from ..model.result import SUMMARY_SIGNALS
+from ..model.scenarios import SCENARIOS
+from ..model.simulate import SimulationError, simulate
 from .iso6336 import dynamic_factor, inputs_from_params
-from .modal import modes
-from .motor import rated_speed_keeping_slip
-from .params import GearboxParams, preset
-from .result import SUMMARY_SIGNALS
-from .scenarios import SCENARIOS
-from .signals import DEFAULT_TONES, Housing, measure
-from .simulate import SimulationError, simulate
 from .table import (concat_tables, existing_tables, order_rows, param_type, parts_dir,
                     pyarrow_modules, read_table, remove_parts, write_atomic, write_part)
-from .tsa import average
 
 __all__ = ["sweep", "run_points", "expand", "evaluate", "evaluate_point", "metric_columns", "default_start_method",
            "local_cluster", "LOCAL_CLUSTER_CONFIG",
@@ -497,7 +497,7 @@ def run_points(todo, evaluate_one, common, *, workers=None, dask=None, start_met
     evaluate_one : callable
         ``evaluate_one(values, common) -> (metrics dict, status str)``, a module-level
         function (it is sent to the worker processes): `evaluate_point` for a sweep,
-        `gearcore.dataset.evaluate_example` for a dataset.
+        `gearcore.studies.dataset.evaluate_example` for a dataset.
     common : dict
         Settings shared by every point, passed to `evaluate_one` as they are.
     workers, dask, start_method, executor, chunk_size, progress
@@ -598,7 +598,7 @@ def sweep(grid=None, *, points=None, base=None, seeds=1, seed0=0, scenario="stea
         Scenario of every run.  For "full", metrics are per operating period
         and the indicators come from period 4.
     indicators : bool
-        Add the condition indicators (see `gearcore.indicators`).
+        Add the condition indicators (see `gearcore.diagnostics.indicators`).
     signal : dict or None
         Settings of the measured-like signal for the indicators, merged over
         `SWEEP_SIGNAL_DEFAULTS` (snr_db, random_level, tones, housing, shaft,
@@ -753,7 +753,7 @@ def resonance_curve(base=None, N=None, **sweep_kwargs):
     """Peak K_d against the resonance ratio over a speed sweep, with ISO 6336-1 K_v.
 
     Returns the sweep table with the columns ``K_v`` (method B, see
-    `gearcore.iso6336`) and ``N_iso`` (ISO's own resonance ratio) added.
+    `gearcore.studies.iso6336`) and ``N_iso`` (ISO's own resonance ratio) added.
     """
     pa, _ = pyarrow_modules()
     values, pts = resonance_points(base, N)

@@ -303,11 +303,11 @@ def cubic_spline(x, y, xi):
 
 
 def average(measurement, shaft="pinion", revolutions=None, samples_per_rev=None, signal="x"):
-    """Synchronous average of a `gearcore.signals.Measurement` over one shaft.
+    """Synchronous average of a `gearcore.diagnostics.signals.Measurement` over one shaft.
 
     Parameters
     ----------
-    measurement : gearcore.signals.Measurement
+    measurement : gearcore.diagnostics.signals.Measurement
     shaft : {"pinion", "wheel"}
         Shaft to average over; its revolutions come from the tachometer
         through the tooth ratio when the tachometer sits on the other shaft.

@@ -1,7 +1,7 @@
 """Condition indicators of a synchronous average, after Lebold et al. (2000).
 
 Every indicator is a plain function of arrays (one revolution of an average,
-or a derived signal of it, see `gearcore.tsa`).  ``x`` is the average, ``d``
+or a derived signal of it, see `gearcore.diagnostics.tsa`).  ``x`` is the average, ``d``
 its difference signal, ``r`` its residual signal, N the samples per
 revolution, bars are means, ``A(k)`` the amplitude of shaft order k in the
 order spectrum and z the teeth on the averaged shaft.
@@ -64,10 +64,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..model.params import GearboxParams
+from ..model.simulate import simulate
 from .envelope import band_analytic
-from .params import GearboxParams
 from .signals import DEFAULT_TONES, Housing, measure, shaft_teeth
-from .simulate import simulate
 from .spectra import order_amplitudes, order_spectrum
 from .tsa import (DEFAULT_SHAFT_HARMONICS, _keep, average, difference_mask, mesh_harmonics,
                   regular_mask, residual_signal)
@@ -355,7 +355,7 @@ def condition_indicators(x, mesh_order, shaft_harmonics=DEFAULT_SHAFT_HARMONICS,
     mesh_order : int
         Teeth on the averaged shaft. [-]
     shaft_harmonics : int
-        Shaft orders 1..n counted as regular (see `gearcore.tsa`). [-]
+        Shaft orders 1..n counted as regular (see `gearcore.diagnostics.tsa`). [-]
     history : sequence of array_like
         Earlier averages of the same run for NA4 and NB4 (may be empty).
 
@@ -442,15 +442,15 @@ def diagnose(params=None, *, revolutions=10, snr_db=20.0, seed=0, shaft="pinion"
     revolutions : int
         Revolutions of `shaft` summed. [-]
     snr_db : float or None
-        Sensor noise, see `gearcore.signals.measure`. [dB]
+        Sensor noise, see `gearcore.diagnostics.signals.measure`. [dB]
     seed : int
         Seed of the measured-like signal's random parts.
     shaft, tach_shaft : {"pinion", "wheel"}
         Shaft averaged, and shaft carrying the tachometer.
-    housing : gearcore.signals.Housing, "default" or None
+    housing : gearcore.diagnostics.signals.Housing, "default" or None
         Transfer path ("default": `Housing()`; None: none).
     tones : sequence of (order, amplitude), optional
-        Non-synchronous tones (default `gearcore.signals.DEFAULT_TONES`).
+        Non-synchronous tones (default `gearcore.diagnostics.signals.DEFAULT_TONES`).
     random_level : float
         Random structure-borne part relative to the synchronous rms. [-]
     baseline : bool

@@ -67,11 +67,11 @@ def output_signals(t, period, out, Z, r1, r2, F_nom, M_motor, A, scenario):
     period : ndarray (n,)
         Operating period of each sample (1-4). [-]
     out : ndarray (n, 9)
-        `gearcore.kernel.sample_outputs`: F [N], F_t [N], M1, M_h, M2 [N m], dw2/dt,
+        `gearcore.model.kernel.sample_outputs`: F [N], F_t [N], M1, M_h, M2 [N m], dw2/dt,
         dw3/dt [rad/s^2], tau [-], tooth [-].
     Z : ndarray (n, 8)
         The integrated states in the kernel's layout [phi2, q1, x, q3, w2, s1 = w1 - w2,
-        v = r1*w2 - r2*w3, s3 = w3 - w4] (see `gearcore.kernel`).
+        v = r1*w2 - r2*w3, s3 = w3 - w4] (see `gearcore.model.kernel`).
     r1, r2 : float
         Base radii. [m]
     F_nom : float
@@ -106,7 +106,7 @@ def output_signals(t, period, out, Z, r1, r2, F_nom, M_motor, A, scenario):
     if not valid.all():
         Kd1[~valid] = np.nan
         Ad[~valid] = np.nan
-    # the speeds from the integrated states (as `gearcore.simulate.to_public`, column by column);
+    # the speeds from the integrated states (as `gearcore.model.simulate.to_public`, column by column);
     # Dv = r2*w3 - r1*w2 is -v itself
     w2 = Z[:, 4].copy()
     w3 = (r1 * Z[:, 4] - Z[:, 6]) / r2

@@ -7,7 +7,7 @@ finds the once-per-revolution edges (`tach_edges`), checks that the record can
 be averaged (`load_measurement`), and computes the synchronous average on the
 pinion with what a diagnostic expert reads from it (`analyse`): revolutions,
 the noise left in the average, the residual and difference signals, the
-indicators of `gearcore.indicators` and the energy of the difference signal
+indicators of `gearcore.diagnostics.indicators` and the energy of the difference signal
 per pinion tooth.
 
 Conventions (docs/measurements.md)
@@ -38,12 +38,12 @@ from pathlib import Path
 import numpy as np
 from scipy.io import wavfile
 
-from .geometry import mesh_frequency
+from ..model.geometry import mesh_frequency
+from ..model.params import GearboxParams
+from ..model.result import Result, SIGNALS
+from ..model.simulate import simulate
 from .indicators import condition_indicators
-from .params import GearboxParams
-from .result import Result, SIGNALS
 from .signals import housing_response, measure, shaft_angle, tachometer
-from .simulate import simulate
 from .tsa import cubic_spline, difference_signal, residual_signal, synchronous_average
 
 __all__ = [
@@ -567,9 +567,9 @@ class MeasuredAverage:
     noise_rms : float
         Rms of the noise left in the average. [m/s^2]
     residual, difference : ndarray
-        See `gearcore.tsa`. [m/s^2]
+        See `gearcore.diagnostics.tsa`. [m/s^2]
     indicators : dict
-        `gearcore.indicators.condition_indicators` of the average.
+        `gearcore.diagnostics.indicators.condition_indicators` of the average.
     tooth_energy : ndarray (z1,)
         Energy of the difference signal over each pinion tooth's mesh period,
         as a share of the whole. [-]
@@ -810,8 +810,8 @@ def synthetic_record(params, revolutions=25, *, fs=25600.0, path=((2300.0, 0.06)
 
     The steady run of `params` (`gearcore.simulate`) is replayed with its speed
     drifting (`speed_drift`), resampled at `fs`, passed through the housing
-    modes of `path` in series (`gearcore.signals.housing_response`), and made
-    measured-like by `gearcore.signals.measure` (other shaft's tones, random
+    modes of `path` in series (`gearcore.diagnostics.signals.housing_response`), and made
+    measured-like by `gearcore.diagnostics.signals.measure` (other shaft's tones, random
     vibration, white sensor noise at `snr_db`, a tachometer on the pinion).
 
     Parameters

@@ -5,7 +5,7 @@ sensor on the gearbox housing sees something else: the mesh excitation after
 the housing's own dynamics, mixed with vibration from other shafts and random
 sources, plus sensor noise.  This module builds such a signal from a `Result`,
 reproducibly from one seed, together with a tachometer made from the simulated
-shaft angle, so that `gearcore.tsa` can do what a diagnostic system does.
+shaft angle, so that `gearcore.diagnostics.tsa` can do what a diagnostic system does.
 
 Signal model (docs/diagnostics.md, "The measured-like signal")::
 
