@@ -47,7 +47,7 @@ def run(*argv):
 def test_the_packaged_lessons_are_valid_and_cover_every_figure():
     ls = L.default_lessons()
     assert ls.ids == list(FIGURE_PRESETS)
-    assert L.check_file(ROOT / "gearcore" / "data" / "lessons.yaml") == []
+    assert L.check_file(ROOT / "gearcore" / "studies" / "data" / "lessons.yaml") == []
     for lesson in ls:
         assert lesson["focus"] in L.SIGNALS
         for key in ("text", "notes", "caption"):  # no file paths (docs/..., .md, .py)
@@ -127,7 +127,7 @@ def test_the_check_command_as_a_process():
                           cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "No such file" in proc.stderr
     proc = subprocess.run([sys.executable, "-m", "gearcore.cli", "lessons", "--check",
-                           str(ROOT / "gearcore" / "data" / "lessons.yaml")],
+                           str(ROOT / "gearcore" / "studies" / "data" / "lessons.yaml")],
                           cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and "13 lessons" in proc.stdout
 
