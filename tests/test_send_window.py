@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import gearcore
-from gearcore.plotting import PANELS, default_window, frame
+from gearcore.plotting.frames import PANELS, default_window, frame
 
 from app.plots_view import SEND_MARGIN
 from app.run import as_run
