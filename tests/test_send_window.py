@@ -1,6 +1,6 @@
 """The steady view sends the window shown (with a margin), not the whole record.
 
-`gearcore.plotting.frame(..., whole_record=True, margin=m)` sends every sample of the
+`gearcore.plotting.frames.frame(..., whole_record=True, margin=m)` sends every sample of the
 window widened by m window widths on each side; the y ranges are still those of the
 whole record.  The truths here are the record itself (numpy on the Result's arrays) and
 the y-range rule written out (6 % of the span below, 32 % above for the scale bars).
