@@ -18,8 +18,8 @@ from app.run import as_run
 
 @pytest.fixture(scope="module")
 def runs():
-    a = as_run(1, "steady", gearcore.simulate({"C_s": 120.0}, "steady")).as_mapping()
-    b = as_run(2, "steady", gearcore.simulate({"C_s": 600.0}, "steady")).as_mapping()
+    a = as_run(1, "steady", gearcore.simulate({"C_s": 120.0}, "steady", max_seconds=None)).as_mapping()
+    b = as_run(2, "steady", gearcore.simulate({"C_s": 600.0}, "steady", max_seconds=None)).as_mapping()
     return a, b
 
 

@@ -39,7 +39,7 @@ def _same_result(a, b):
 
 @pytest.fixture(scope="module")
 def full():
-    return gearcore.simulate(SHORT_FULL, "full")
+    return gearcore.simulate(SHORT_FULL, "full", max_seconds=None)
 
 
 def test_spilled_result_round_trips_and_leaves_no_file(full, tmp_path):
