@@ -26,7 +26,9 @@ from __future__ import annotations
 import logging
 
 import panel as pn
+from bokeh.settings import settings as bokeh_settings
 from panel.io.document import hold
+from panel.io.resources import LOCAL_DIST
 from panel.io.state import set_curdoc
 
 from . import panel_fix
@@ -76,12 +78,31 @@ def _over_websocket(doc):
     return path.endswith("/ws")
 
 
+def _styles_from_here(doc):
+    """Give a session opened by its websocket the stylesheet links a served page has.
+
+    Bokeh drops the session of a page whose browser has not connected within the unused
+    session lifetime (30 s; a busy machine's browser, a class opening the page at once)
+    and opens a new one when the websocket comes.  Panel sets the links of the
+    components' stylesheets, its `dist_url`, only when it serves the page's HTML, so the
+    new session's components linked Panel's CDN: an offline classroom got console
+    errors and unstyled widgets.  With server resources (the default, and the image's
+    BOKEH_RESOURCES=server) the links point at this server, as for a served page.
+    """
+    if doc is None or "dist_url" in doc._template_variables:
+        return
+    if str(bokeh_settings.resources(default="server")).startswith("server"):
+        rel = pn.state.rel_path
+        doc._template_variables["dist_url"] = f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST
+
+
 def build_page(doc):
     """Serve the page of session `doc` (called by app/main.py)."""
     # the page's location first: Panel's own reading of the link fails on some texts
     # (app.text.safe_location), and the template reads it when it is served
     safe_location()
     if _over_websocket(doc):
+        _styles_from_here(doc)
         if server_full():
             _full_notice().servable(title="gearcore")
             return

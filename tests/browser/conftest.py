@@ -121,7 +121,7 @@ class Server:
         return worker_pids(self.proc.pid)
 
 
-def start_server(folder, env_extra=None, first_answer_s=90, try_s=10):
+def start_server(folder, env_extra=None, first_answer_s=90, try_s=10, args_extra=()):
     """`panel serve app` on a free port, once it has answered a page: (Server, log file).
 
     `first_answer_s` bounds the wait for the first page, `try_s` each try of it (a
@@ -134,7 +134,7 @@ def start_server(folder, env_extra=None, first_answer_s=90, try_s=10):
         [sys.executable, "-m", "panel", "serve", "app", "--port", str(port),
          "--address", "127.0.0.1", "--allow-websocket-origin", f"127.0.0.1:{port}",
          # the Docker image's limit (scripts/docker-entrypoint): big uploads must survive it
-         "--websocket-max-message-size", str(4 * 2**20)],
+         "--websocket-max-message-size", str(4 * 2**20), *args_extra],
         cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, env=env)
     srv = Server(proc, port, log)
     deadline = time.monotonic() + first_answer_s
