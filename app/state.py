@@ -27,7 +27,6 @@ solve of lag, and the newest value is always solved last.
 
 from __future__ import annotations
 
-import asyncio
 import copy
 import logging
 import math
@@ -40,13 +39,15 @@ from gearcore import GearboxParams
 from gearcore.model.geometry import mesh_period
 from gearcore.model.params import MAX_PARAMS_FILE_BYTES
 
-from .link import (REF_PREFIX, SCENARIOS, VIEW_KEYS, link_query, params_query,
-                   read_link, read_reference)
+from .link import REF_PREFIX, SCENARIOS, VIEW_KEYS, params_query
 from .run import RESONANCE_BAND, Run, as_run, regime
-from .runner import BUSY_MESSAGE, JobCancelled, SessionRunner
+from .runner import BUSY_MESSAGE, SessionRunner
+from .state_address import AddressMixin
+from .state_pin import PinMixin
 
 __all__ = ["DashboardState", "Request", "Run", "as_run", "regime", "RESONANCE_BAND", "SCENARIOS",
-           "MAX_SAMPLES", "expected_samples", "VIEW_KEYS", "REF_PREFIX", "params_query"]
+           "MAX_SAMPLES", "expected_samples", "VIEW_KEYS", "REF_PREFIX", "params_query",
+           "params_from_file"]
 
 #: Each request and its fate, at DEBUG: shown with GEARCORE_LOG_SOLVES=1 (app_hooks.py)
 log = logging.getLogger("gearcore.app")
@@ -64,6 +65,28 @@ def expected_samples(p, scenario):
     return int((p.t_runup + p.t_free + p.t_ramp + p.t_const) / T * p.samples_per_mesh) + 1
 
 
+def params_from_file(data, filename="parameters"):
+    """The parameters in the bytes (or text) of a JSON file; ValueError saying why not.
+
+    The message names the file and ends "Nothing was changed." (a bad file changes
+    nothing): over MAX_PARAMS_FILE_BYTES, not UTF-8 text, not a JSON object, or a
+    value the declaration refuses.
+    """
+    if len(data) > MAX_PARAMS_FILE_BYTES:
+        raise ValueError(f"'{filename}' is {len(data)} bytes; a parameter file may have at most "
+                         f"{MAX_PARAMS_FILE_BYTES} bytes. Nothing was changed.")
+    try:
+        text = data.decode("utf-8") if isinstance(data, bytes) else str(data)
+    except UnicodeDecodeError:
+        raise ValueError(f"'{filename}' is not a text file. Nothing was changed.") from None
+    if not text.lstrip().startswith("{"):
+        raise ValueError(f"'{filename}' is not a JSON object of parameters. Nothing was changed.")
+    try:
+        return GearboxParams.from_json(text)
+    except ValueError as exc:
+        raise ValueError(f"'{filename}' was not loaded: {exc} Nothing was changed.") from None
+
+
 @dataclass
 class Request:
     """One solve asked for by a session."""
@@ -73,8 +96,12 @@ class Request:
     scenario: str
 
 
-class DashboardState(param.Parameterized):
+class DashboardState(AddressMixin, PinMixin, param.Parameterized):
     """What one browser session sees and asks for.
+
+    Its parts in files of their own: the address (`app.state_address.AddressMixin`:
+    `query`, `apply_query`, `view`) and the pinned run (`app.state_pin.PinMixin`:
+    `reference`, `pin`, `pin_params`).
 
     Parameters
     ----------
@@ -97,16 +124,12 @@ class DashboardState(param.Parameterized):
     preset = param.Selector(default="default", objects=["default"], doc="Named parameter set.")
     values = param.Dict(default={}, doc="The current parameters (GearboxParams.to_dict()).")
     run = param.Parameter(default=None, doc="The run shown (Run) or None.")
-    reference = param.Parameter(default=None, doc="The pinned run shown in grey, or None.")
     generation = param.Integer(default=0, doc="Number of the newest request.")
     shown_generation = param.Integer(default=0, doc="Number of the request whose run is shown.")
     busy = param.Boolean(default=False, doc="A request is not answered yet.")
     progress = param.Number(default=0.0, bounds=(0.0, 1.0), doc="Progress of the running full run.")
     message = param.String(default="", doc="A plain message for the user ('' for none).")
     message_kind = param.Selector(default="info", objects=["info", "warning", "danger"])
-    view = param.Dict(default={}, doc="What the page's address holds besides the parameters "
-                                      "(VIEW_KEYS: the zoom window, the open tab, the lesson "
-                                      "step, the compare choices, the clipped panels), as text.")
 
     def __init__(self, submit=None, pool=None, call_soon=None, **params):
         super().__init__(**params)
@@ -121,8 +144,7 @@ class DashboardState(param.Parameterized):
         self.requests = []
         self._p = gearcore.preset(self.preset)
         self._done = 0  # newest generation answered (result or failure)
-        self._hold = False
-        self.link_reference = None  # (GearboxParams, scenario) of a link's pinned reference
+        self._hold = False  # set while a change sets the scenario itself (`_set_quietly`)
         self.values = self._p.to_dict()
 
     # -- parameters -------------------------------------------------------
@@ -182,16 +204,21 @@ class DashboardState(param.Parameterized):
             self._refuse(too_many)
             return False
         self._p = p.copy()
-        self._hold = True
-        try:
-            if scenario is not None:
-                self.scenario = scenario
-        finally:
-            self._hold = False
+        if scenario is not None:
+            self._set_quietly(scenario=scenario)
         if why:
             self._say(why, "info")
         self._after_change()
         return True
+
+    def _set_quietly(self, **values):
+        """Set `values` (scenario, preset) without the scenario watcher's request: the
+        change that sets them makes its own."""
+        self._hold = True
+        try:
+            self.param.update(**values)
+        finally:
+            self._hold = False
 
     def _after_change(self):
         self.values = self._p.to_dict()
@@ -204,18 +231,10 @@ class DashboardState(param.Parameterized):
             self._say(f"Unknown preset '{name}'; allowed: {', '.join(gearcore.PRESETS)}.", "warning")
             return False
         old = self.preset
-        self._hold = True
-        try:
-            self.preset = name
-        finally:
-            self._hold = False
+        self._set_quietly(preset=name)
         if self.replace_params(gearcore.preset(name), gearcore.PRESETS[name].get("scenario", "steady")):
             return True
-        self._hold = True
-        try:
-            self.preset = old
-        finally:
-            self._hold = False
+        self._set_quietly(preset=old)
         return False
 
     def reset(self):
@@ -227,85 +246,16 @@ class DashboardState(param.Parameterized):
         """Load parameters from the bytes of a JSON file; a bad file changes nothing."""
         if data is None:
             return False
-        if len(data) > MAX_PARAMS_FILE_BYTES:
-            self._say(f"'{filename}' is {len(data)} bytes; a parameter file may have at most "
-                      f"{MAX_PARAMS_FILE_BYTES} bytes. Nothing was changed.", "warning")
-            return False
         try:
-            text = data.decode("utf-8") if isinstance(data, bytes) else str(data)
-        except UnicodeDecodeError:
-            self._say(f"'{filename}' is not a text file. Nothing was changed.", "warning")
-            return False
-        if not text.lstrip().startswith("{"):
-            self._say(f"'{filename}' is not a JSON object of parameters. Nothing was changed.",
-                      "warning")
-            return False
-        try:
-            p = GearboxParams.from_json(text)
+            p = params_from_file(data, filename)
         except ValueError as exc:
-            self._say(f"'{filename}' was not loaded: {exc} Nothing was changed.", "warning")
+            self._say(str(exc), "warning")
             return False
         return self.replace_params(p, why=f"Loaded the parameters of '{filename}'.")
 
     def params_json(self):
         """The current parameters as JSON text (what `gearcore simulate --params` reads)."""
         return self._p.to_json() + "\n"
-
-    # -- URL ----------------------------------------------------------------
-    def query(self):
-        """URL query text of the session (`app.link.link_query`)."""
-        return link_query(self._p.to_dict(), self.scenario, self.x_unit, self.preset,
-                          self.reference, self.view)
-
-    def apply_query(self, args, request=True):
-        """Apply URL arguments (name -> text); bad ones are reported and left at the defaults.
-
-        Returns the list of messages (also shown as one message).  Ends with
-        exactly one request (none if `request` is False).
-        """
-        link = read_link(args, self.scenario)
-        if link.preset is not None:
-            self._hold = True
-            try:
-                self.preset = link.preset
-            finally:
-                self._hold = False
-        if link.x_unit is not None:
-            self.x_unit = link.x_unit
-        problems, p, scenario, view = link.problems, link.params, link.scenario, link.view
-        self.link_reference = None
-        too_many = self.limit_message(p, scenario)
-        if too_many:
-            problems.append(f"The link's run was not used: {too_many} The defaults are shown.")
-            p, scenario = gearcore.preset("default"), "steady"
-        if link.ref_args:
-            self.link_reference = read_reference(link.ref_args, problems, self.limit_message)
-        self._p = p
-        self._hold = True
-        try:
-            self.scenario = scenario
-        finally:
-            self._hold = False
-        self.view = view
-        if problems:
-            self._say(" ".join(problems), "warning")
-        self.values = self._p.to_dict()
-        if request:
-            self.request()
-        return problems
-
-    def set_view(self, **items):
-        """Change what the address holds of the view (VIEW_KEYS; '' or None removes one)."""
-        view = dict(self.view)
-        for k, v in items.items():
-            if k not in VIEW_KEYS:
-                raise ValueError(f"set_view: {k!r} is not a view key; allowed: {', '.join(VIEW_KEYS)}.")
-            if v in ("", None):
-                view.pop(k, None)
-            else:
-                view[k] = str(v)
-        if view != self.view:
-            self.view = view
 
     # -- requests and results ---------------------------------------------
     @param.depends("scenario", watch=True)
@@ -314,12 +264,7 @@ class DashboardState(param.Parameterized):
             return
         too_many = self.limit_message(self._p, self.scenario)
         if too_many:
-            old = "full" if self.scenario == "steady" else "steady"
-            self._hold = True
-            try:
-                self.scenario = old
-            finally:
-                self._hold = False
+            self._set_quietly(scenario="full" if self.scenario == "steady" else "steady")
             self._refuse(too_many)
             return
         self.request()
@@ -400,34 +345,6 @@ class DashboardState(param.Parameterized):
 
     def _update_busy(self):
         self.busy = self._done < self.generation
-
-    # -- comparing ----------------------------------------------------------
-    def pin(self):
-        """Keep the shown run as the grey reference."""
-        if self.run is None:
-            self._say("Nothing to pin yet.", "info")
-            return False
-        self.reference = self.run
-        return True
-
-    def clear_pin(self):
-        self.reference = None
-
-    def pin_params(self, p, scenario):
-        """Solve `p` in `scenario` as this session's job and pin it (a link's pinned
-        reference, a lesson's grey curve); a failure is said in a message."""
-        return asyncio.ensure_future(self._pin_solved(p, scenario))
-
-    async def _pin_solved(self, p, scenario):
-        try:
-            r = await self.runner.run_job(gearcore.simulate, p.to_dict(), scenario, lane="pin")
-        except JobCancelled:
-            return  # the page closed meanwhile: nobody to tell
-        except Exception as exc:  # noqa: BLE001 - reported, the page goes on
-            self._call_soon(self._say, "The link's pinned reference could not be solved: "
-                            f"{exc}", "warning")
-            return
-        self._call_soon(setattr, self, "reference", as_run(0, scenario, r))
 
     # -- status -------------------------------------------------------------
     def status(self):

@@ -51,8 +51,8 @@ def room_of(frame):
         return "output"
     if module == "app.controls":
         return "controls"
-    if module == "app.state":
-        return "state"
+    if module == "app.state" or module.startswith("app.state_"):
+        return "state"  # DashboardState and its parts in files of their own
     if module == "app.plots_view":
         return "plots"
     if module == "app.views":
