@@ -1,7 +1,7 @@
 """Real cepstrum, rahmonics of a shaft, and cepstral editing (liftering) of a shaft's family.
 
 Plain functions of a uniformly sampled signal ``x`` and its sampling rate ``fs``
-[Hz]; numpy only.
+[Hz] (checked by `gearcore.diagnostics.spectra.check_signal`); numpy only.
 
 The real cepstrum is the inverse DFT of the log amplitude spectrum,
 
@@ -27,19 +27,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from .spectra import check_signal
+
 __all__ = ["real_cepstrum", "rahmonics", "rahmonic_values", "comb_lifter", "lifter_spectrum"]
 
 #: Floor added to |X| before the logarithm, relative to max |X|. [-]
 LOG_FLOOR = 1e-12
-
-
-def _check(x, fs):
-    x = np.asarray(x, dtype=float)
-    if x.ndim != 1 or x.size < 16:
-        raise ValueError(f"The signal has shape {x.shape}; allowed: one dimension, at least 16 samples.")
-    if not (np.isfinite(fs) and fs > 0):
-        raise ValueError(f"Parameter 'fs' = {fs!r}; allowed: a positive sampling rate in Hz.")
-    return x
 
 
 def _log_spectrum(x):
@@ -64,7 +57,7 @@ def real_cepstrum(x, fs):
     c : ndarray
         Real cepstrum at those quefrencies. [-]
     """
-    x = _check(x, fs)
+    x = check_signal(x, fs)
     n = x.size
     c = np.fft.irfft(_log_spectrum(x), n)
     m = n // 2 + 1
@@ -157,7 +150,7 @@ def lifter_spectrum(x, fs, shaft_hz, half_width=None, count=None):
     after : ndarray
         exp(DFT[lifter * c]) on the same scale. [unit of x]
     """
-    x = _check(x, fs)
+    x = check_signal(x, fs)
     n = x.size
     L = _log_spectrum(x)
     c = np.fft.irfft(L, n)

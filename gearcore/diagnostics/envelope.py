@@ -32,19 +32,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .spectra import amplitude_spectrum
+from .spectra import amplitude_spectrum, check_signal
 
 __all__ = ["band_analytic", "envelope_spectrum", "spectral_kurtosis", "Kurtogram",
            "fast_kurtogram", "kurtogram_levels"]
-
-
-def _check(x, fs):
-    x = np.asarray(x, dtype=float)
-    if x.ndim != 1 or x.size < 16:
-        raise ValueError(f"The signal has shape {x.shape}; allowed: one dimension, at least 16 samples.")
-    if not (np.isfinite(fs) and fs > 0):
-        raise ValueError(f"Parameter 'fs' = {fs!r}; allowed: a positive sampling rate in Hz.")
-    return x
 
 
 def _band_bins(n, fs, f_lo, f_hi):
@@ -78,7 +69,7 @@ def band_analytic(x, fs, f_lo, f_hi):
     ndarray of complex
         a(t), same length as `x`: Re a is the band-passed signal, |a| its envelope. [unit of x]
     """
-    x = _check(x, fs)
+    x = check_signal(x, fs)
     n = x.size
     k0, k1 = _band_bins(n, fs, f_lo, f_hi)
     X = np.fft.fft(x)
@@ -184,7 +175,7 @@ def fast_kurtogram(x, fs, max_level=6, f_min=0.0):
     (decimated to the band's width); its kurtosis is `spectral_kurtosis`.
     A band of fewer than 8 bins is left NaN (no kurtosis from so few samples).
     """
-    x = _check(x, fs)
+    x = check_signal(x, fs)
     if not (isinstance(max_level, (int, np.integer)) and 1 <= max_level <= 12):
         raise ValueError(f"Parameter 'max_level' = {max_level!r}; allowed: an integer 1 to 12.")
     n = x.size

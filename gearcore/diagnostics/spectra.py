@@ -20,7 +20,7 @@ import numpy as np
 from scipy.signal import get_window
 
 __all__ = ["Line", "amplitude_spectrum", "order_spectrum", "order_amplitudes", "mesh_lines", "order_lines",
-           "line_amplitudes", "strongest", "sideband_cursors", "SHAFT_CODE"]
+           "line_amplitudes", "strongest", "sideband_cursors", "SHAFT_CODE", "check_signal"]
 
 #: One-letter code of each shaft in line labels.
 SHAFT_CODE = {"pinion": "P", "wheel": "W"}
@@ -36,6 +36,17 @@ class Line:
     label: str
     #: "mesh", "sideband" or "shaft".
     kind: str
+
+
+def check_signal(x, fs):
+    """`x` as a float array, if it is one-dimensional with at least 16 samples and `fs`
+    a positive sampling rate [Hz]; ValueError naming what is wrong otherwise."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1 or x.size < 16:
+        raise ValueError(f"The signal has shape {x.shape}; allowed: one dimension, at least 16 samples.")
+    if not (np.isfinite(fs) and fs > 0):
+        raise ValueError(f"Parameter 'fs' = {fs!r}; allowed: a positive sampling rate in Hz.")
+    return x
 
 
 def amplitude_spectrum(x, fs, window="hann"):

@@ -615,20 +615,16 @@ def check_conditions(v):
     alpha = math.radians(v["pressure_angle_deg"])
     r1, r2, _, p_b = gear_geometry(v["z1"], v["z2"], v["module_mm"], v["pressure_angle_deg"])
     pp = v["pitch_point"]
-    need1 = (1 + pp - c) * p_b
-    if not r1 * math.tan(alpha) > need1:
-        raise ValueError(
-            f"Parameters pitch_point = {_short(pp)}, c_k = {_short(c)}, z1 = {_short(v['z1'])}, pressure_angle_deg = "
-            f"{_short(v['pressure_angle_deg'])}: the pinion friction arm must stay positive, "
-            f"allowed r1*tan(alpha) > (1 + pitch_point - c_k)*p_b, here {r1 * math.tan(alpha) * 1e3:.2f} mm "
-            f"<= {need1 * 1e3:.2f} mm.")
-    need2 = (1 + b - pp) * p_b
-    if not r2 * math.tan(alpha) > need2:
-        raise ValueError(
-            f"Parameters pitch_point = {_short(pp)}, b_k = {_short(b)}, z2 = {_short(v['z2'])}, pressure_angle_deg = "
-            f"{_short(v['pressure_angle_deg'])}: the wheel friction arm must stay positive, "
-            f"allowed r2*tan(alpha) > (1 + b_k - pitch_point)*p_b, here {r2 * math.tan(alpha) * 1e3:.2f} mm "
-            f"<= {need2 * 1e3:.2f} mm.")
+    # (gear, its index, its base radius, the contact's furthest reach [p_b], as text, and its edge)
+    for gear, k, r, reach, text, edge in (("pinion", 1, r1, 1 + pp - c, "1 + pitch_point - c_k", "c_k"),
+                                          ("wheel", 2, r2, 1 + b - pp, "1 + b_k - pitch_point", "b_k")):
+        need = reach * p_b
+        if not r * math.tan(alpha) > need:
+            raise ValueError(
+                f"Parameters pitch_point = {_short(pp)}, {edge} = {_short(v[edge])}, z{k} = {_short(v[f'z{k}'])}, "
+                f"pressure_angle_deg = {_short(v['pressure_angle_deg'])}: the {gear} friction arm must stay "
+                f"positive, allowed r{k}*tan(alpha) > ({text})*p_b, here {r * math.tan(alpha) * 1e3:.2f} mm "
+                f"<= {need * 1e3:.2f} mm.")
 
 
 # ---------------------------------------------------------------------------
