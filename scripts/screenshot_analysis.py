@@ -6,46 +6,17 @@ inner tab (indicators, spectrum with sideband cursors, envelope and cepstrum,
 run-up, and the healthy gear's run-up), one PNG each in docs/img/ at 1600x1000
 (and the spectrum at 1280x800).
 
-Usage: ``python scripts/screenshot_analysis.py [--out-dir docs/img]``.
+Usage, from the project root: ``python -m scripts.screenshot_analysis [--out-dir docs/img]``.
 """
 
 import argparse
-import os
 import re
-import socket
-import subprocess
-import sys
-import time
-import urllib.request
 from pathlib import Path
 
+from benchmarks import ui_latency as U  # the benchmark's server and browser helpers
+
 ROOT = Path(__file__).resolve().parents[1]
-CHROMIUM = os.environ.get("GEARCORE_CHROMIUM", "/usr/bin/chromium")
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--no-first-run"]
 DOC = "Bokeh.documents[0]"
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def serve(port, log):
-    proc = subprocess.Popen([sys.executable, "-m", "panel", "serve", "app", "--port", str(port),
-                             "--address", "127.0.0.1", "--allow-websocket-origin", f"127.0.0.1:{port}"],
-                            cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
-    url = f"http://127.0.0.1:{port}/app"
-    t_end = time.monotonic() + 90
-    while time.monotonic() < t_end:
-        try:
-            with urllib.request.urlopen(url, timeout=10) as r:
-                if r.status == 200:
-                    return proc, url
-        except OSError:
-            time.sleep(0.3)
-    proc.kill()
-    raise RuntimeError("panel serve did not answer")
 
 
 def has_data(name, key="image"):
@@ -76,14 +47,15 @@ def main(argv=None):
     from playwright.sync_api import sync_playwright
 
     with open(out / "screenshot.log", "w") as log:
-        proc, url = serve(free_port(), log)
+        proc, url = U.serve("app", U.free_port(), log)
         try:
             with sync_playwright() as p:
-                browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+                browser = p.chromium.launch(executable_path=U.CHROMIUM, args=U.ARGS)
                 for w, h in ((1600, 1000), (1280, 800)):
                     page = browser.new_page(viewport={"width": w, "height": h})
                     page.goto(url)
                     page.wait_for_function(f"window.Bokeh && Bokeh.documents.length && "
+                                           f"{DOC}.get_model_by_name('lines') && "
                                            f"{DOC}.get_model_by_name('lines').data.Kd.length > 0",
                                            timeout=120_000)
                     page.locator(".gc-preset select").select_option("fig16")
