@@ -30,8 +30,12 @@ import numpy as np
 from bokeh.core.properties import value
 from bokeh.io import export_png
 from bokeh.layouts import column, gridplot
-from bokeh.models import (ColumnDataSource, CustomJS, Div, HoverTool, LabelSet, Legend, LegendItem,
-                          Line, Range1d, RangeTool, Segment, VSpan, WheelZoomTool)
+from bokeh.models import (AllIndices, AllLabels, BasicTicker, BasicTickFormatter, BoxAnnotation,
+                          BoxInteractionHandles, BoxZoomTool, CDSView, ColumnDataSource, CustomJS,
+                          Div, GlyphRenderer, Grid, HoverTool, LabelSet, Legend, LegendItem, Line,
+                          LinearAxis, LinearScale, PanTool, Plot, Range1d, RangeTool, ResetTool,
+                          SaveTool, Segment, Title, Toolbar, UnionRenderers, VSpan, WheelZoomTool)
+from bokeh.models.annotations.geometry import AreaVisuals
 from bokeh.plotting import figure
 
 from .correlation import pearson
@@ -512,6 +516,66 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
     }
 
 
+#: The look of a box zoom's rectangle (Bokeh's own), with handles shared (`_Shared`).
+_BOX_ZOOM_LOOK = dict(syncable=False, level="overlay", visible=False, editable=False,
+                      left=math.nan, right=math.nan, top=math.nan, bottom=math.nan,
+                      top_units="canvas", left_units="canvas", bottom_units="canvas",
+                      right_units="canvas", fill_color="lightgrey", fill_alpha=0.5,
+                      line_color="black", line_alpha=1.0, line_width=2, line_dash=[4, 4])
+
+
+class _Shared:
+    """The Bokeh models without a view in the browser that the plots of one `PanelSet`
+    share, and the plots built with them (instead of `bokeh.plotting.figure`, which
+    gives each plot its own of every one)."""
+
+    def __init__(self):
+        self.scale = LinearScale()  # (each plot's frame clones it)
+        self.x_ticker, self.y_ticker = BasicTicker(), BasicTicker()
+        self.formatter = BasicTickFormatter()
+        self.label_policy = AllLabels()
+        self.filter = AllIndices()
+        # (Bokeh's own look; the zoom boxes are not editable, so they never show them)
+        self.handles = BoxInteractionHandles(all=AreaVisuals(
+            fill_color="white", fill_alpha=1.0, line_color="black", line_alpha=1.0,
+            hover_fill_color="lightgray", hover_fill_alpha=1.0))
+
+    def axis(self, ticker, **look):
+        return LinearAxis(ticker=ticker, formatter=self.formatter,
+                          major_label_policy=self.label_policy, axis_label_text_font_size="11px",
+                          **look)
+
+    def plot(self, *, x_axis, tools, title=None, y_ticker=None, y_label_style="italic", **kw):
+        """A Plot with a y axis, an x axis if `x_axis`, both grids and `tools`."""
+        tools = list(tools)
+        fig = Plot(x_scale=self.scale, y_scale=self.scale,
+                   title=Title(text=title, text_font_size="11px") if title else None,
+                   toolbar=Toolbar(tools=tools, logo=None),
+                   toolbar_location="right" if tools else None, **kw)
+        y_ticker = y_ticker or self.y_ticker
+        fig.add_layout(self.axis(y_ticker, axis_label_text_font_style=y_label_style), "left")
+        if x_axis:
+            fig.add_layout(self.axis(self.x_ticker, axis_label=X_UNITS["ms"]), "below")
+        fig.add_layout(Grid(dimension=0, ticker=self.x_ticker), "center")
+        fig.add_layout(Grid(dimension=1, ticker=y_ticker), "center")
+        return fig
+
+    def panel_tools(self):
+        """x pan, x wheel zoom (on from the start), x box zoom, box zoom, y wheel zoom,
+        reset and save."""
+        def box(**kw):
+            return BoxZoomTool(overlay=BoxAnnotation(**_BOX_ZOOM_LOOK, handles=self.handles), **kw)
+        return [PanTool(dimensions="width"), WheelZoomTool(dimensions="width"),
+                box(dimensions="width"), box(), WheelZoomTool(dimensions="height"), ResetTool(),
+                SaveTool()]
+
+    def glyph(self, fig, source, glyph, **kw):
+        """`fig.add_glyph`, the renderer's view with the shared filter."""
+        r = GlyphRenderer(data_source=source, glyph=glyph, view=CDSView(filter=self.filter), **kw)
+        fig.renderers.append(r)
+        return r
+
+
 class PanelSet:
     """The five linked panels (and an optional overview strip), built once.
 
@@ -545,49 +609,49 @@ class PanelSet:
         self._toggled = []  # (renderer, what it shows)
         self._ylabels = {}
         self._ref_item = None  # the legend's entry of the reference (still images only)
-        tools = "xpan,xwheel_zoom,xbox_zoom,box_zoom,ywheel_zoom,reset,save" if interactive else ""
+        # Every Bokeh model costs the server some 2 ms per page (its properties' defaults,
+        # the document's index, sending it), so the panels are assembled from Plot directly
+        # and share every model that has no view in the browser: one scale (each plot
+        # clones it), one ticker per axis kind, one tick formatter and label policy, one
+        # filter of the renderers' views, one look of the zoom boxes' handles.  The four
+        # upper panels have no x axis at all (their x grid takes the shared ticker): the
+        # time axis is the bottom panel's.
+        sh = _Shared()
         for k, (name, sym, unit, meaning) in enumerate(PANELS):
             last = k == len(PANELS) - 1
             # No titles and one shared time axis at the bottom: every text a plot draws is
             # re-styled on each redraw, and that is most of the cost of an update in a browser.
-            fig = figure(
-                height=panel_height + (30 if last else 0), x_range=self.x_range,
-                y_range=Range1d(-1, 1), tools=tools, name=f"fig-{name}",
-                output_backend="canvas", min_border_left=70, min_border_top=4,
-                min_border_bottom=4, **sizing,
-            )
+            fig = sh.plot(height=panel_height + (30 if last else 0), x_range=self.x_range,
+                          y_range=Range1d(-1, 1), name=f"fig-{name}", output_backend="canvas",
+                          min_border_left=70, min_border_top=4, min_border_bottom=4,
+                          title=f"{sym}: {meaning}" if not interactive else None,
+                          x_axis=last or not interactive, tools=sh.panel_tools() if interactive else (),
+                          y_label_style="normal",
+                          **sizing)
             fig.yaxis.axis_label = self._ylabels[name] = f"{sym} [{unit}]"
-            fig.yaxis.axis_label_text_font_size = "11px"
-            fig.yaxis.axis_label_text_font_style = "normal"
-            fig.xaxis.axis_label = X_UNITS["ms"]
-            fig.xaxis.axis_label_text_font_size = "11px"
-            fig.xaxis.visible = last or not interactive
-            if not interactive:
-                fig.title.text = f"{sym}: {meaning}"
-                fig.title.text_font_size = "11px"
             bars = ColumnDataSource({"x0": [], "x1": [], "y0": [], "y1": [], "color": []},
                                     name=f"{name}-bars")
             labels = ColumnDataSource({"x": [], "y": [], "text": [], "color": []},
                                       name=f"{name}-labels")
             # renderers with nothing to show are hidden: hidden renderers cost no redraw.
-            # add_glyph leaves a glyph's selection and muted looks to the browser ("auto"):
+            # A glyph's selection and muted looks are left to the browser ("auto"):
             # figure.line and friends build both as models of their own, and every model
             # makes the page dearer to build, send and load.
-            r_teeth = fig.add_glyph(self.teeth, VSpan(x="x", line_color=TOOTH_COLOR, line_alpha=0.7,
+            r_teeth = sh.glyph(fig, self.teeth, VSpan(x="x", line_color=TOOTH_COLOR, line_alpha=0.7,
                                                       line_width=1, line_dash=[2, 3]),
-                                    visible=False)
-            r_periods = fig.add_glyph(self.periods, VSpan(x="x", line_color="#555555", line_width=2,
+                               visible=False)
+            r_periods = sh.glyph(fig, self.periods, VSpan(x="x", line_color="#555555", line_width=2,
                                                           line_dash="dashed"), visible=False)
             # width 1, opaque: wider or translucent lines are much slower to draw in software
-            r_line = fig.add_glyph(self.lines, Line(x="x", y=name, line_color=LINE_COLOR, line_width=1))
+            r_line = sh.glyph(fig, self.lines, Line(x="x", y=name, line_color=LINE_COLOR, line_width=1))
             # the reference over the current run: where both coincide it is the one seen
-            r_ref = fig.add_glyph(self.refs, Line(x="x", y=name, line_color=REF_COLOR, line_width=1),
-                                  visible=False)
+            r_ref = sh.glyph(fig, self.refs, Line(x="x", y=name, line_color=REF_COLOR, line_width=1),
+                             visible=False)
             self._toggled.append((r_teeth, "teeth"))
             self._toggled.append((r_periods, "periods"))
             self._toggled.append((r_ref, "ref"))
             if name in SCALE_BAR_PANELS:
-                fig.add_glyph(bars, Segment(x0="x0", y0="y0", x1="x1", y1="y1",
+                sh.glyph(fig, bars, Segment(x0="x0", y0="y0", x1="x1", y1="y1",
                                             line_color={"field": "color"}, line_width=3))
                 fig.add_layout(LabelSet(x="x", y="y", text="text", source=labels,
                                         text_color="color", text_font_size="10px", y_offset=-6,
@@ -612,8 +676,6 @@ class PanelSet:
                                   tooltips=self._tooltips(name, sym, unit, "ms"))
                 fig.add_tools(hover)
                 self.hovers.append((hover, name, sym, unit))
-                fig.toolbar.active_scroll = None  # set on the grid's merged toolbar below
-            fig.toolbar.logo = None
             self.sources[name] = {"bars": bars, "labels": labels}
             self.figures[name] = fig
         figs = [self.figures[name] for name, *_ in PANELS]
@@ -623,35 +685,27 @@ class PanelSet:
             self.overview_source = ColumnDataSource({"x": [], "y": []}, name="overview")
             self.overview_labels = ColumnDataSource({"x": [], "y": [], "text": []},
                                                     name="overview-labels")
-            ov = figure(height=110, tools="", toolbar_location=None, x_range=Range1d(0, 1),
-                        y_range=Range1d(-1, 1), name="overview-fig", min_border_left=70,
-                        title="Overview of the whole record (K_d): drag or resize the shaded "
-                              "window, or click to move it there", **sizing)
-            ov.title.text_font_size = "11px"
-            ov.yaxis.axis_label = "K_d [-]"
-            ov.yaxis.axis_label_text_font_size = "11px"
-            ov.xaxis.axis_label = X_UNITS["ms"]
-            ov.xaxis.axis_label_text_font_size = "11px"
-            ov.add_glyph(self.overview_source, Line(x="x", y="y", line_color=LINE_COLOR, line_width=1))
-            ov.add_glyph(self.periods, VSpan(x="x", line_color="#555555", line_width=2, line_dash="dashed"))
-            ov.add_layout(LabelSet(x="x", y="y", text="text", source=self.overview_labels,
-                                   text_font_size="10px", text_align="center", text_color="#555555"))
             rt = RangeTool(x_range=self.x_range)
             rt.overlay.fill_color = "#1f4e9c"
             rt.overlay.fill_alpha = 0.18
             rt.overlay.line_color = "#1f4e9c"
             rt.overlay.line_width = 2
-            ov.add_tools(rt)
+            ov = sh.plot(height=110, x_range=Range1d(0, 1), y_range=Range1d(-1, 1),
+                         name="overview-fig", min_border_left=70,
+                         title="Overview of the whole record (K_d): drag or resize the shaded "
+                               "window, or click to move it there",
+                         x_axis=True, y_ticker=BasicTicker(desired_num_ticks=2), tools=[rt],
+                         **sizing)
+            ov.yaxis.axis_label = "K_d [-]"
+            sh.glyph(ov, self.overview_source, Line(x="x", y="y", line_color=LINE_COLOR, line_width=1))
+            sh.glyph(ov, self.periods, VSpan(x="x", line_color="#555555", line_width=2, line_dash="dashed"))
+            ov.add_layout(LabelSet(x="x", y="y", text="text", source=self.overview_labels,
+                                   text_font_size="10px", text_align="center", text_color="#555555"))
             # a click moves the window there (same width): a window of a few mesh periods
             # in a long record is only a few pixels wide in the strip
             ov.js_on_event("tap", CustomJS(args={"r": self.x_range}, code="""
                 const w = r.end - r.start, x = cb_obj.x
                 r.setv({start: x - w / 2, end: x + w / 2})"""))
-            ov.yaxis.ticker.desired_num_ticks = 2
-            # the merged toolbar of the grid takes these from every row: the same values
-            ov.toolbar.logo = None
-            if interactive:
-                ov.toolbar.active_scroll = None
             self.overview = ov
         # The strip is the grid's last row, always shown (the steady record or the full run).
         # Not hidden: a hidden figure keeps the browser's document from ever reporting itself
@@ -665,7 +719,8 @@ class PanelSet:
             # mouse-wheel zoom on x is on from the start: each plot's own toolbar (which
             # takes its events) and the grid's merged one (which shows the choice)
             for fig in figs:
-                fig.toolbar.active_scroll = fig.select_one({"type": WheelZoomTool, "dimensions": "width"})
+                fig.toolbar.active_scroll = next(t for t in fig.toolbar.tools if isinstance(
+                    t, WheelZoomTool) and t.dimensions == "width")
             for tool in self.grid.toolbar.tools:
                 inner = getattr(tool, "tools", [tool])
                 if inner and isinstance(inner[0], WheelZoomTool) and inner[0].dimensions == "width":
