@@ -30,7 +30,11 @@ An error is a session that fails to open, a change whose plots do not come withi
 Chromium or an error in the server's log.
 
 Targets (issue 6): no errors; p95 slider-to-plots <= 1 s; server memory after the
-sessions close within 10 % of the baseline.  Exit code 1 if one is missed.
+sessions close within 10 % of the baseline.  Issue 17, the burst: every page opens at
+the same moment (``--ramp 0``, the default), and the last of them shows its plots
+within ``--open-per-page`` (0.4 s) times the pages opened: 8 s for 20 pages
+(``--sessions 19`` and the Chromium page), 16 s for 40 (``--sessions 39``; 40 pages
+is the server's limit, GEARCORE_MAX_SESSIONS).  Exit code 1 if one is missed.
 
 The hostile mix (issue 16)::
 
@@ -613,6 +617,9 @@ def main(argv=None):
                     help="with --url: seconds the server keeps a closed session (check + lifetime)")
     ap.add_argument("--client-procs", type=int, default=4,
                     help="processes the bokeh.client sessions are spread over (default 4)")
+    ap.add_argument("--open-per-page", type=float, default=0.4, metavar="S",
+                    help="target: with all pages opened at once, the last shows its plots "
+                         "within S seconds times the pages (default 0.4: 20 pages in 8 s)")
     ap.add_argument("--json", help="also write the figures to this file")
     ap.add_argument("--hostile", action="store_true",
                     help="add 2 pages with stiff in-range parameters that ask for work all "
@@ -768,6 +775,14 @@ def main(argv=None):
         "p95 slider-to-plots <= 1 s": pct(all_lat, 95) <= 1.0,
         "server memory after close within 10 % of baseline": mem_ratio <= 1.10,
     }
+    pages = args.sessions + (0 if args.no_browser else 1)
+    figures["pages"] = pages
+    if args.ramp == 0:
+        figures["last_page_plots_target_s"] = args.open_per_page * pages
+        targets[f"burst: the last of {pages} pages shows its plots within "
+                f"{args.open_per_page * pages:g} s"] = (
+            figures["open_s"]["all_open_after_s"] <= args.open_per_page * pages
+            and len(results["opened_at"]) >= pages)
     if args.hostile:
         # the mix itself must have happened (each of the 4 visitors did its part)
         targets["hostile mix ran: 4 clicks on Fig. 5, C_s moved on both stiff pages, "

@@ -535,6 +535,7 @@ class _Shared:
         self.formatter = BasicTickFormatter()
         self.label_policy = AllLabels()
         self.filter = AllIndices()
+        self.policy = UnionRenderers()
         # (Bokeh's own look; the zoom boxes are not editable, so they never show them)
         self.handles = BoxInteractionHandles(all=AreaVisuals(
             fill_color="white", fill_alpha=1.0, line_color="black", line_alpha=1.0,
@@ -566,7 +567,8 @@ class _Shared:
         def box(**kw):
             return BoxZoomTool(overlay=BoxAnnotation(**_BOX_ZOOM_LOOK, handles=self.handles), **kw)
         return [PanTool(dimensions="width"), WheelZoomTool(dimensions="width"),
-                box(dimensions="width"), box(), WheelZoomTool(dimensions="height"), ResetTool(),
+                box(dimensions="width"), box(dimensions="both"), WheelZoomTool(dimensions="height"),
+                ResetTool(),
                 SaveTool()]
 
     def glyph(self, fig, source, glyph, **kw):
@@ -713,6 +715,13 @@ class PanelSet:
         # Panel's Tabs keeps the grid's side panels from ever finishing, with the same effect.
         # the strip first: at a laptop's height it is seen without scrolling
         rows = ([[self.overview]] if overview else []) + [[f] for f in figs]
+        # one selection policy for every source (none is selected from: a policy of its own
+        # each would be models for nothing)
+        plots = figs + ([self.overview] if overview else [])
+        sources = {r.data_source for f in plots for r in f.renderers}
+        sources |= {a.source for f in plots for a in f.center if isinstance(a, LabelSet)}
+        for source in sources:
+            source.selection_policy = sh.policy
         self.grid = gridplot(rows, merge_tools=True, toolbar_location="right" if interactive else None,
                              **sizing)
         if interactive:
