@@ -30,11 +30,11 @@ import numpy as np
 from bokeh.core.properties import value
 from bokeh.io import export_png
 from bokeh.layouts import column, gridplot
-from bokeh.models import (AllIndices, AllLabels, BasicTicker, BasicTickFormatter, BoxAnnotation,
-                          BoxInteractionHandles, BoxZoomTool, CDSView, ColumnDataSource, CustomJS,
-                          Div, GlyphRenderer, Grid, HoverTool, LabelSet, Legend, LegendItem, Line,
+from bokeh.models import (AllIndices, AllLabels, BasicTicker, BasicTickFormatter,
+                          BoxInteractionHandles, BoxZoomTool, ColumnDataSource, CustomJS, Div,
+                          GlyphRenderer, Grid, HoverTool, LabelSet, Legend, LegendItem, Line,
                           LinearAxis, LinearScale, PanTool, Plot, Range1d, RangeTool, ResetTool,
-                          SaveTool, Segment, Title, Toolbar, UnionRenderers, VSpan, WheelZoomTool)
+                          SaveTool, Segment, UnionRenderers, VSpan, WheelZoomTool)
 from bokeh.models.annotations.geometry import AreaVisuals
 from bokeh.plotting import figure
 
@@ -516,18 +516,17 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
     }
 
 
-#: The look of a box zoom's rectangle (Bokeh's own), with handles shared (`_Shared`).
-_BOX_ZOOM_LOOK = dict(syncable=False, level="overlay", visible=False, editable=False,
-                      left=math.nan, right=math.nan, top=math.nan, bottom=math.nan,
-                      top_units="canvas", left_units="canvas", bottom_units="canvas",
-                      right_units="canvas", fill_color="lightgrey", fill_alpha=0.5,
-                      line_color="black", line_alpha=1.0, line_width=2, line_dash=[4, 4])
-
-
 class _Shared:
     """The Bokeh models without a view in the browser that the plots of one `PanelSet`
     share, and the plots built with them (instead of `bokeh.plotting.figure`, which
-    gives each plot its own of every one)."""
+    gives each plot its own of every one).
+
+    Bokeh builds a model's default of such a property when the model is made, also
+    when a value is given for it (it compares the two), so a shared model is put in
+    place of a default only where that saves models sent; a model's own defaults
+    (a plot's toolbar, a renderer's view, a zoom tool's box) are kept and changed
+    rather than replaced by new ones, which would be built beside them.
+    """
 
     def __init__(self):
         self.scale = LinearScale()  # (each plot's frame clones it)
@@ -550,9 +549,12 @@ class _Shared:
         """A Plot with a y axis, an x axis if `x_axis`, both grids and `tools`."""
         tools = list(tools)
         fig = Plot(x_scale=self.scale, y_scale=self.scale,
-                   title=Title(text=title, text_font_size="11px") if title else None,
-                   toolbar=Toolbar(tools=tools, logo=None),
                    toolbar_location="right" if tools else None, **kw)
+        if title:
+            fig.title.update(text=title, text_font_size="11px")
+        else:
+            fig.title = None
+        fig.toolbar.update(tools=tools, logo=None)
         y_ticker = y_ticker or self.y_ticker
         fig.add_layout(self.axis(y_ticker, axis_label_text_font_style=y_label_style), "left")
         if x_axis:
@@ -565,7 +567,9 @@ class _Shared:
         """x pan, x wheel zoom (on from the start), x box zoom, box zoom, y wheel zoom,
         reset and save."""
         def box(**kw):
-            return BoxZoomTool(overlay=BoxAnnotation(**_BOX_ZOOM_LOOK, handles=self.handles), **kw)
+            tool = BoxZoomTool(**kw)
+            tool.overlay.handles = self.handles
+            return tool
         return [PanTool(dimensions="width"), WheelZoomTool(dimensions="width"),
                 box(dimensions="width"), box(dimensions="both"), WheelZoomTool(dimensions="height"),
                 ResetTool(),
@@ -573,7 +577,8 @@ class _Shared:
 
     def glyph(self, fig, source, glyph, **kw):
         """`fig.add_glyph`, the renderer's view with the shared filter."""
-        r = GlyphRenderer(data_source=source, glyph=glyph, view=CDSView(filter=self.filter), **kw)
+        r = GlyphRenderer(data_source=source, glyph=glyph, **kw)
+        r.view.filter = self.filter
         fig.renderers.append(r)
         return r
 
