@@ -1,7 +1,7 @@
 """The five panels and the overview strip built with fewer Bokeh models (issue 17, part 2).
 
 Each model costs every page's build; the plots share the models that have no view in
-the browser (`gearcore.plotting._Shared`).  What a user sees and uses must stay: a
+the browser (`gearcore.plotting.panels._Shared`).  What a user sees and uses must stay: a
 unit on every axis, grids, the same tools on each panel, the lines bound to the
 sources the page updates.  Before, with `bokeh.plotting.figure`, the plots were 325
 models.
@@ -10,7 +10,8 @@ models.
 from bokeh.document import Document
 from bokeh.models import BoxZoomTool, Grid, HoverTool
 
-from gearcore.plotting import PANELS, X_UNITS, PanelSet
+from gearcore.plotting.frames import PANELS, X_UNITS
+from gearcore.plotting.panels import PanelSet
 
 
 def _models(root):
