@@ -85,8 +85,7 @@ class _Shared:
             return tool
         return [PanTool(dimensions="width"), WheelZoomTool(dimensions="width"),
                 box(dimensions="width"), box(dimensions="both"), WheelZoomTool(dimensions="height"),
-                ResetTool(),
-                SaveTool()]
+                ResetTool(), SaveTool()]
 
     def glyph(self, fig, source, glyph, **kw):
         """`fig.add_glyph`, the renderer's view with the shared filter."""
@@ -133,9 +132,9 @@ class PanelSet:
         # the document's index, sending it), so the panels are assembled from Plot directly
         # and share every model that has no view in the browser: one scale (each plot
         # clones it), one ticker per axis kind, one tick formatter and label policy, one
-        # filter of the renderers' views, one look of the zoom boxes' handles.  The four
-        # upper panels have no x axis at all (their x grid takes the shared ticker): the
-        # time axis is the bottom panel's.
+        # filter of the renderers' views and selection policy of the sources, one look of
+        # the zoom boxes' handles.  The four upper panels have no x axis at all (their x
+        # grid takes the shared ticker): the time axis is the bottom panel's.
         sh = _Shared()
         for k, (name, sym, unit, meaning) in enumerate(PANELS):
             last = k == len(PANELS) - 1
@@ -158,8 +157,7 @@ class PanelSet:
             # figure.line and friends build both as models of their own, and every model
             # makes the page dearer to build, send and load.
             r_teeth = sh.glyph(fig, self.teeth, VSpan(x="x", line_color=TOOTH_COLOR, line_alpha=0.7,
-                                                      line_width=1, line_dash=[2, 3]),
-                               visible=False)
+                                                      line_width=1, line_dash=[2, 3]), visible=False)
             r_periods = sh.glyph(fig, self.periods, VSpan(x="x", line_color="#555555", line_width=2,
                                                           line_dash="dashed"), visible=False)
             # width 1, opaque: wider or translucent lines are much slower to draw in software
