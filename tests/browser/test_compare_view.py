@@ -122,5 +122,6 @@ def test_pinned_reference_is_drawn_on_top_in_another_colour_and_with_the_same_A(
     k = int(np.searchsorted(truth_run.signals["t"] * 1e3, pg.js("gc.src('refs').data.x[0]") - 1e-9))
     np.testing.assert_allclose(drawn, truth_run.signals["Ad"][k:k + len(drawn)], rtol=2e-5, atol=1e-6)
     # and the A in use is on the page, with the pinned run's own
-    readout = pg.wait_text("gc-readout", "A = ")
+    # (the readout follows the answers once they pause: wait for the new run's A)
+    readout = pg.wait_text("gc-readout", f"A = {A:.4g} N m (auto)")
     assert f"A = {A:.4g} N m (auto)" in readout and f"{healthy:.4g} N m" in readout
