@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import gearcore
-from gearcore.plotting.frames import PANELS, default_window, frame
+from gearcore.plotting.frames import PANELS, SEND_BLOCK, default_window, frame
 
 from app.plots_view import SEND_MARGIN
 from app.run import as_run
@@ -38,9 +38,12 @@ def test_window_and_margin_sent_at_full_resolution(runs):
     sent = fr["lines"]["x"]
     m = SEND_MARGIN * (w1 - w0)
     inside = x[(x >= w0 - m) & (x <= w1 + m)]
-    # every sample of the widened window, in order, and at most one more on each side
+    # every sample of the widened window, in order, out to whole blocks of samples
     assert np.all(np.isin(inside, sent))
-    assert len(sent) <= len(inside) + 2
+    assert len(sent) <= len(inside) + 2 + 2 * (SEND_BLOCK - 1)
+    i0 = int(np.searchsorted(x, sent[0]))
+    assert i0 % SEND_BLOCK == 0 and (i0 + len(sent)) % SEND_BLOCK in (0, len(x) % SEND_BLOCK)
+
     assert np.all(np.diff(sent) > 0)
     # a tenth of the record or so for the 3 T window, not all of it
     assert len(sent) < len(x) / 5
@@ -49,6 +52,21 @@ def test_window_and_margin_sent_at_full_resolution(runs):
         np.testing.assert_array_equal(fr["lines"][name],
                                       np.asarray(run["signals"][name][k0:k0 + len(sent)], dtype=np.float32))
     assert fr["stats"]["full_resolution"]
+
+
+def test_windows_a_hair_apart_send_the_same_samples(runs):
+    """A link writes its window with six digits: the page opened there sends what the
+    page that wrote it sends."""
+    run, _ = runs
+    x = run["signals"]["t"] * 1e3
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        a = rng.uniform(x[0], x[-1] - 10.0)
+        w = (a, a + rng.uniform(1.0, 9.0))
+        written = tuple(float(f"{v:.6g}") for v in w)
+        f1 = frame(run, "ms", w, whole_record=True, y_window=False, margin=SEND_MARGIN)
+        f2 = frame(run, "ms", written, whole_record=True, y_window=False, margin=SEND_MARGIN)
+        np.testing.assert_array_equal(f1["lines"]["x"], f2["lines"]["x"])
 
 
 def test_y_ranges_are_the_whole_records(runs):

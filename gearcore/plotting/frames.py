@@ -261,6 +261,19 @@ def _window_slice(x, w0, w1):
     return i0, i1
 
 
+#: The samples sent with a `margin` start and end on multiples of this many samples, so
+#: two windows a hair apart (a link's window is written with six digits) send the same
+#: samples: a page opened at a link draws exactly what the page that wrote it draws.
+SEND_BLOCK = 256
+
+
+def _sent_slice(x, w0, w1, margin):
+    """The samples of the window widened by `margin` widths on each side, out to whole
+    blocks of SEND_BLOCK samples (cut to the record)."""
+    i0, i1 = _window_slice(x, w0 - margin * (w1 - w0), w1 + margin * (w1 - w0))
+    return (i0 // SEND_BLOCK) * SEND_BLOCK, min(-(-i1 // SEND_BLOCK) * SEND_BLOCK, len(x))
+
+
 def _fmt_time(seconds):
     if seconds >= 1.0:
         return f"{seconds:.4g} s"
@@ -315,7 +328,8 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
         the whole record sent (False: steadier axes while a slider is dragged).
     margin : float, optional
         With `whole_record`: send only the samples of the window widened by this many
-        window widths on each side (cut to the record), still every one of them; the
+        window widths on each side, out to whole blocks of `SEND_BLOCK` samples (cut to
+        the record), still every one of them; the
         y ranges and the readouts are those of the whole record as before.  A pan of up
         to `margin` windows needs no new data; beyond it the caller sends a new frame.
 
@@ -346,8 +360,7 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
     v0, v1 = _window_slice(x, w0, w1)  # the samples in view (the readouts)
     if whole_record and len(x) <= FULL_RESOLUTION_LIMIT:
         a0, a1 = 0, len(x)  # the record the y ranges are taken from
-        i0, i1 = (a0, a1) if margin is None else _window_slice(x, w0 - margin * (w1 - w0),
-                                                               w1 + margin * (w1 - w0))
+        i0, i1 = (a0, a1) if margin is None else _sent_slice(x, w0, w1, margin)
     else:
         a0, a1 = i0, i1 = v0, v1
     n_win = i1 - i0
@@ -374,8 +387,7 @@ def frame(run, x_unit="ms", window=None, reference=None, n_out=POINTS_PER_WINDOW
         ra0, ra1 = r0, r1  # the reference's record the y ranges are taken from
         if whole_record and len(rx) <= FULL_RESOLUTION_LIMIT:
             ra0, ra1 = 0, len(rx)
-            r0, r1 = (0, len(rx)) if margin is None else _window_slice(
-                rx, w0 - margin * (w1 - w0), w1 + margin * (w1 - w0))
+            r0, r1 = (0, len(rx)) if margin is None else _sent_slice(rx, w0, w1, margin)
         ref_x = rx[r0:r1]
         rys = {name: np.asarray(rs[name][r0:r1], dtype=float) for name, *_ in PANELS}
         # the same A for both A_d curves: A_d of the reference with the run's A
