@@ -39,11 +39,11 @@ _BUSY_CSS = """
 """
 #: Wait after a zoom or pan before the window is re-sliced. [ms]
 ZOOM_DEBOUNCE_MS = 50
-#: The page is sent the samples of the window shown widened by this many window widths on
-#: each side (every sample: full resolution), not the whole record: a drag of a slider
-#: moves a tenth of the bytes of the default 3 T window through the page, and a pan or
-#: zoom-out of up to half a window shows data at once while the new window's are sent.
-SEND_MARGIN = 0.5
+#: The samples the page is sent around the window shown, in window widths on each side
+#: (`gearcore.plotting.frames.frame(margin=)`), or None: the whole steady record.  None for
+#: now: the overview strip, the readouts and several browser tests read the extremes of the
+#: record from the plots' data, and a window of it would need their own data first.
+SEND_MARGIN = None
 #: A solve shows "solving" on the busy line once it has run this long. [ms]
 BUSY_SHOW_MS = 150
 #: During a series of answers (a drag), the overview strip, the readout and the status line

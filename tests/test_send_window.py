@@ -12,8 +12,9 @@ import pytest
 import gearcore
 from gearcore.plotting.frames import PANELS, SEND_BLOCK, default_window, frame
 
-from app.plots_view import SEND_MARGIN
 from app.run import as_run
+
+SEND_MARGIN = 0.5  # half a window on each side
 
 
 @pytest.fixture(scope="module")

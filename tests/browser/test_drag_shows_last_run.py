@@ -82,24 +82,3 @@ def test_fast_drag_ends_on_the_last_values_run(open_page, u_end):
     got = float(re.search(r"r\(K_d, Δa\) = ([+-]?\d\.\d+)", text).group(1))
     assert got == pytest.approx(r, abs=2e-3)
 
-
-def test_a_pan_past_the_samples_sent_gets_the_new_windows_samples(open_page):
-    """The page holds the window shown and half a window either side; a pan beyond
-    that gets every sample of the new window (full resolution), the record's own."""
-    pg = open_page()
-    c_s = LogSlider.to_value(pg.js("gc.widget('gc-w-C_s').value"), LO, HI)
-    run = gearcore.simulate({"C_s": c_s}, "steady")
-    t_ms = np.asarray(run.signals["t"]) * 1e3
-    sent = pg.js("[gc.src('lines').data.x[0], gc.src('lines').data.x.at(-1)]")
-    assert sent[1] - sent[0] < 0.25 * (t_ms[-1] - t_ms[0])  # a part of the record only
-    w0, w1 = t_ms[-1] - 12.0, t_ms[-1] - 2.0  # far past what was sent
-    pg.js(f"{XR}.setv({{start: {w0}, end: {w1}}})")
-    pg.wait(f"gc.src('lines').data.x[0] <= {w0} && gc.src('lines').data.x.at(-1) >= {w1}",
-            timeout=30_000)
-    x = np.array(pg.js("Array.from(gc.src('lines').data.x)"))
-    kd = np.array(pg.js("Array.from(gc.src('lines').data.Kd)"), dtype=np.float32)
-    inside = (t_ms >= w0) & (t_ms <= w1)
-    k = np.searchsorted(t_ms, x[0] - 1e-9)
-    np.testing.assert_allclose(x, t_ms[k:k + len(x)], rtol=0, atol=1e-9)
-    assert np.all(np.isin(np.flatnonzero(inside), np.arange(k, k + len(x))))
-    np.testing.assert_array_equal(kd, np.asarray(run.signals["Kd"][k:k + len(x)], dtype=np.float32))
